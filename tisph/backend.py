@@ -1,0 +1,68 @@
+"""Taichi initialisation: one place that chooses the arch, float precision and threads."""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
+PRECISIONS = ("f32", "f64")
+
+_current: dict | None = None
+
+
+def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
+         debug: bool = False) -> dict:
+    """Initialise Taichi once per (arch, precision); a second call with the same choice is a no-op.
+
+    Re-initialising with another choice invalidates every field made before (Taichi's rule).
+    """
+    global _current
+    from .errors import UserError
+
+    if arch not in ARCHES:
+        raise UserError(f"unknown arch {arch!r}: choose one of {', '.join(ARCHES)}")
+    if precision not in PRECISIONS:
+        raise UserError(f"unknown precision {precision!r}: choose f32 or f64")
+    if threads is not None and threads < 1:
+        raise UserError(f"--threads must be >= 1, got {threads}")
+    want = {"arch": arch, "precision": precision, "threads": threads, "debug": debug}
+    if _current == want:
+        return _current
+    warnings.filterwarnings("ignore", category=DeprecationWarning, module="taichi")
+    import taichi as ti
+
+    if _current is not None:
+        ti.reset()
+    ti_arch = {"cpu": ti.cpu, "gpu": ti.gpu, "cuda": ti.cuda, "vulkan": ti.vulkan,
+               "metal": ti.metal}[arch]
+    kwargs = dict(arch=ti_arch, default_fp=ti.f32 if precision == "f32" else ti.f64,
+                  default_ip=ti.i32, offline_cache=True, log_level=ti.WARN, debug=debug)
+    if threads is not None and arch == "cpu":
+        kwargs["cpu_max_num_threads"] = threads
+    if arch in ("vulkan", "metal"):
+        if precision == "f64":
+            raise UserError(f"--precision f64 is not available on {arch}: use f32 or --arch cpu/cuda")
+    try:
+        ti.init(**kwargs)
+    except Exception as exc:  # pragma: no cover - depends on the machine
+        raise UserError(f"cannot start Taichi on arch {arch!r} ({exc}); try --arch cpu") from exc
+    actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
+    if arch not in ("cpu", "gpu") and actual != arch and not (arch == "cpu" and actual == "x64"):
+        raise UserError(f"arch {arch!r} is not available on this machine (Taichi fell back to "
+                        f"{actual}); use --arch cpu")
+    _current = dict(want, actual=actual)
+    os.environ.setdefault("TI_LOG_LEVEL", "warn")
+    return _current
+
+
+def current() -> dict | None:
+    return _current
+
+
+def float_dtype():
+    import taichi as ti
+
+    if _current is None:
+        raise RuntimeError("tisph.backend.init() must be called first")
+    return ti.f32 if _current["precision"] == "f32" else ti.f64

@@ -1,0 +1,184 @@
+"""What every scene shares: engine parameters, effect assembly from parameters, geometry
+helpers. A scene subclasses :class:`Scene`, adds its own parameters and builds a
+:class:`~tisph.model.ModelSpec`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import UserError
+from ..model import Domain, ModelSpec
+from ..params import Param, resolve
+from ..physics.continuity import ContinuityEquation
+from ..physics.density_diffusion import DensityDiffusion
+from ..physics.eos import TaitEOS
+from ..physics.momentum import BodyForce, ClearyViscosity, MorrisViscosity, PressureGradient
+from ..physics.shifting import ParticleShifting
+from ..physics.walls import GeneralisedWall, RepulsiveWall
+
+ENGINE_PARAMS: dict[str, Param] = {
+    "kernel": Param("wendland", "smoothing kernel", "choice", ("wendland", "cubic")),
+    "h_ratio": Param(1.3, "smoothing length over particle spacing h/dx", min=0.8, max=3.0),
+    "cs_factor": Param(10.0, "speed of sound over the reference velocity (paper eq. 5: 10)",
+                       min=1.0, max=1000.0),
+    "gamma": Param(7.0, "Tait exponent (paper eq. 4)", min=1.0, max=10.0),
+    "viscosity": Param("cleary", "viscous term: Cleary 1998 (paper eq. 3), Morris 1997, none",
+                       "choice", ("cleary", "morris", "none")),
+    "xi": Param(0.0, "Cleary's factor xi; 0 = d + 2 (4 in 2D, 5 in 3D)", min=0.0, max=50.0),
+    "eta2": Param(0.01, "eta^2 / h^2 in eq. 3", min=1e-6, max=1.0),
+    "density_diffusion": Param(True, "delta-SPH density diffusion", "onoff"),
+    "delta": Param(0.1, "delta-SPH coefficient", min=0.0, max=1.0),
+    "wall": Param("generalised", "wall treatment: Adami 2012 generalised wall, or the paper's "
+                  "Lennard-Jones repulsive force", "choice", ("generalised", "repulsive")),
+    "wall_layers": Param(3, "layers of wall particles", "int", min=1, max=8),
+    "repulsive_strength": Param(1.0, "Lennard-Jones strength D in units of the reference "
+                                "velocity squared (plus g*H when gravity acts)", min=0.0,
+                                min_exclusive=True),
+    "background_pressure": Param(0.0, "constant added to the pressure, in units of rho0 c_s^2",
+                                 min=0.0, max=1.0),
+    "shifting": Param(False, "particle shifting (Sun et al. 2017 form)", "onoff"),
+    "shifting_coefficient": Param(0.5, "particle shifting strength", min=0.0, max=100.0),
+    "cfl": Param(0.25, "Courant number of the acoustic dt limit", min=0.0, max=2.0,
+                 min_exclusive=True),
+    "dt_force": Param(0.25, "coefficient of the force dt limit", min=0.0, max=2.0,
+                      min_exclusive=True),
+    "dt_viscous": Param(0.125, "coefficient of the viscous dt limit", min=0.0, max=2.0,
+                        min_exclusive=True),
+    "dt": Param(0.0, "fixed time step (0 = adaptive)", min=0.0),
+    "dt_limiter": Param(True, "cap a fixed dt by the stability criteria", "onoff"),
+    "reorder": Param(True, "reorder particle data by cell at each list rebuild", "onoff"),
+    "skin": Param(0.25, "Verlet list skin as a fraction of the kernel support", min=0.0,
+                  max=2.0),
+    "density_band": Param(0.05, "instability watch: largest |rho/rho0 - 1| allowed",
+                          min=0.0, max=1.0, min_exclusive=True),
+    "watch_every": Param(50, "instability watch interval in steps", "int", min=1),
+    "seed": Param(1234, "random seed (perturbed starts)", "int", min=0),
+}
+
+
+class Scene:
+    """Base scene. Subclasses set ``name``, ``summary``, ``parameters``, ``metrics_doc``."""
+
+    name = "scene"
+    summary = ""
+    reference = ""
+    parameters: dict[str, Param] = {}
+    metrics_doc: dict[str, str] = {}
+    defaults_override: dict = {}
+    dim = 2
+
+    def __init__(self, given: dict | None = None):
+        self.params = resolve(self.all_parameters(), given or {}, self.name)
+        self.validate()
+
+    @classmethod
+    def all_parameters(cls) -> dict[str, Param]:
+        out = dict(ENGINE_PARAMS)
+        for k, v in cls.defaults_override.items():
+            p = out[k]
+            out[k] = Param(v, p.doc, p.kind, p.choices, p.min, p.max, p.min_exclusive,
+                           p.max_exclusive, p.unit)
+        out.update(cls.parameters)
+        return out
+
+    def validate(self) -> None:
+        """Cross-parameter checks; raise UserError."""
+
+    # --- to be provided by scenes
+    t_end_default = 1.0
+    reference_velocity = 1.0
+
+    def build(self) -> ModelSpec:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def callbacks(self, sim, out_dir):
+        return []
+
+    def metrics(self, sim) -> dict:
+        return {}
+
+    def solids(self) -> list:
+        """Axis-aligned boxes [(lo, hi), ...] that are solid (for the watch and renderer)."""
+        return []
+
+    def fluid_region(self):
+        """(lo, hi) box that every fluid particle must stay inside."""
+        return None
+
+    def set_resolution(self, resolution: float | None, particles: str | None) -> None:
+        if particles is not None:
+            raise UserError(f"scene {self.name} takes --resolution, not --particles")
+        if resolution is not None:
+            if resolution <= 0:
+                raise UserError(f"--resolution must be positive, got {resolution}")
+            self.params["resolution"] = int(resolution)
+
+    # --- shared assembly
+    def spacing_and_h(self, length: float, resolution: int) -> tuple[float, float]:
+        dx = length / resolution
+        return dx, self.params["h_ratio"] * dx
+
+    def make_eos(self, v_ref: float, rho0: float = 1.0) -> TaitEOS:
+        c0 = self.params["cs_factor"] * v_ref
+        return TaitEOS(rho0, c0, self.params["gamma"],
+                       self.params["background_pressure"] * rho0 * c0 ** 2)
+
+    def make_wall(self, dx: float, v_ref: float, body_force=None, gh: float = 0.0):
+        if self.params["wall"] == "generalised":
+            return GeneralisedWall(body_force)
+        return RepulsiveWall(self.params["repulsive_strength"] * (v_ref ** 2 + gh), dx)
+
+    def fluid_effects(self, nu: float, wall, body_force=None, extra=()) -> list:
+        p = self.params
+        walls_have_density = wall is None or getattr(wall, "pressure_from_walls", True)
+        eff = [ContinuityEquation()]
+        if p["density_diffusion"]:
+            eff.append(DensityDiffusion(p["delta"], include_walls=walls_have_density))
+        eff.append(PressureGradient(include_walls=walls_have_density))
+        if p["viscosity"] == "cleary":
+            eff.append(ClearyViscosity(nu, xi=p["xi"] or None, eta2_factor=p["eta2"]))
+        elif p["viscosity"] == "morris":
+            eff.append(MorrisViscosity(nu, eta2_factor=p["eta2"]))
+        if body_force is not None and any(abs(c) > 0 for c in body_force):
+            eff.append(BodyForce(body_force))
+        eff += list(extra)
+        if p["shifting"]:
+            eff.append(ParticleShifting(p["shifting_coefficient"], self.reference_velocity))
+        return eff
+
+    def dt_params(self) -> dict:
+        p = self.params
+        return {"cfl": p["cfl"], "force": p["dt_force"], "viscous": p["dt_viscous"],
+                "fixed_dt": p["dt"] or None, "limiter": p["dt_limiter"]}
+
+    def spec(self, dx, h, domain, particles, eos, effects, wall=None, turbulence=None):
+        p = self.params
+        return ModelSpec(dim=self.dim, dx=dx, h=h, domain=domain, particles=particles,
+                         eos=eos, effects=effects, kernel=p["kernel"], wall=wall,
+                         turbulence=turbulence, dt=self.dt_params(), reorder=p["reorder"],
+                         skin=p["skin"])
+
+
+# ------------------------------------------------------------------ geometry helpers
+def lattice(lo, hi, dx) -> np.ndarray:
+    """Cell-centred square lattice filling the box [lo, hi)."""
+    axes = [np.arange(lo[a] + 0.5 * dx, hi[a] - 1e-9 * dx, dx) for a in range(len(lo))]
+    grids = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1)
+
+
+def particle_arrays(x: np.ndarray, kind: np.ndarray, rho0: float, dx: float,
+                    v: np.ndarray | None = None) -> dict:
+    n, dim = x.shape
+    return {
+        "x": x.astype(np.float64),
+        "v": np.zeros((n, dim)) if v is None else v.astype(np.float64),
+        "rho": np.full(n, rho0),
+        "m": np.full(n, rho0 * dx ** dim),
+        "kind": kind.astype(np.int32),
+        "p": np.zeros(n),
+    }
+
+
+def as_domain(lo, hi, periodic) -> Domain:
+    return Domain(list(lo), list(hi), list(periodic))

@@ -1,0 +1,126 @@
+"""Plane channel flows between walls y = 0 and y = L, periodic in x.
+
+- ``poiseuille``: driven by a body force F = 8 ν U/L² (steady centre-line speed U = 1);
+  start-up solution (Morris, Fox & Zhu 1997, eq. 21; ``../shared/notes/references.md``)
+  u = (F/2ν) y(L − y) − Σ_{n odd} 4FL²/(νπ³n³) sin(nπy/L) e^{−n²π²νt/L²}.
+- ``couette``: the wall y = L moves at V = 1; u = V y/L + Σ_{n≥1} 2V(−1)^n/(nπ) sin(nπy/L)
+  e^{−n²π²νt/L²}.
+Metric ``l2_error``: RMS over fluid particles of u − u_exact at t_end, over the analytic
+peak speed at t_end. Also ``v_rms`` (should be ~0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..fields.state import FLUID, WALL
+from ..params import Param
+from .base import Scene, as_domain, lattice, particle_arrays
+
+
+class _Channel(Scene):
+    parameters = {
+        "re": Param(5.0, "Reynolds number U L / nu", min=0.0, min_exclusive=True),
+        "resolution": Param(20, "particles across the channel", "int", min=4, max=2000),
+        "length": Param(0.6, "periodic channel length / L", min=0.05),
+        "terms": Param(200, "terms of the analytic series", "int", min=1),
+    }
+    t_end_default = 1.0
+    reference_velocity = 1.0
+    moving_wall_speed = 0.0
+
+    def validate(self):
+        pass
+
+    def body_force(self, nu: float) -> list:
+        return [0.0, 0.0]
+
+    def build(self):
+        p = self.params
+        n = p["resolution"]
+        dx, h = self.spacing_and_h(1.0, n)
+        nl = max(p["wall_layers"], int(math.ceil(2 * h / dx)))
+        if p["wall"] == "repulsive":
+            nl = p["wall_layers"]
+        lx = max(p["length"], 12.0 * dx * (1 + p["skin"]) * p["h_ratio"] / 1.3)
+        lx = round(lx / dx) * dx
+        self.lx = lx
+        fluid = lattice([0.0, 0.0], [lx, 1.0], dx)
+        bottom = lattice([0.0, -nl * dx], [lx, 0.0], dx)
+        top = lattice([0.0, 1.0], [lx, 1.0 + nl * dx], dx)
+        x = np.concatenate([fluid, bottom, top])
+        kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(bottom), WALL),
+                               np.full(len(top), WALL)])
+        v = np.zeros_like(x)
+        v[len(fluid) + len(bottom):, 0] = self.moving_wall_speed
+        eos = self.make_eos(self.reference_velocity)
+        parts = particle_arrays(x, kind, eos.rho0, dx, v)
+        nu = 1.0 / p["re"]
+        self.nu = nu
+        g = self.body_force(nu)
+        wall = self.make_wall(dx, self.reference_velocity, g)
+        effects = self.fluid_effects(nu, wall, g)
+        dom = as_domain([0.0, -nl * dx], [lx, 1.0 + nl * dx], [True, False])
+        return self.spec(dx, h, dom, parts, eos, effects, wall=wall)
+
+    def exact_u(self, y: np.ndarray, t: float) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+    def metrics(self, sim) -> dict:
+        st = sim.model.state
+        kind = st.kind.to_numpy()
+        fl = kind == FLUID
+        x = st.x.to_numpy()[fl]
+        v = st.v.to_numpy()[fl]
+        ue = self.exact_u(x[:, 1], sim.time)
+        peak = max(np.max(np.abs(self.exact_u(np.linspace(0, 1, 201), sim.time))), 1e-12)
+        return {"l2_error": float(np.sqrt(np.mean((v[:, 0] - ue) ** 2)) / peak),
+                "v_rms": float(np.sqrt(np.mean(v[:, 1] ** 2))),
+                "u_max": float(v[:, 0].max()), "u_max_exact": float(peak)}
+
+    def solids(self):
+        return [([-1e9, -1e9], [1e9, 0.0]), ([-1e9, 1.0], [1e9, 1e9])]
+
+    def fluid_region(self):
+        return ([-1e9, 0.0], [1e9, 1.0])
+
+
+class Poiseuille(_Channel):
+    name = "poiseuille"
+    summary = "start-up plane Poiseuille flow driven by a body force; vs analytic series"
+    reference = "Morris, Fox & Zhu 1997 eq. 21 (analytic)"
+    metrics_doc = {"l2_error": "RMS error of u(y) at t_end / analytic u_max(t_end)",
+                   "v_rms": "RMS of the wall-normal velocity"}
+
+    def body_force(self, nu):
+        return [8.0 * nu * self.reference_velocity, 0.0]
+
+    def exact_u(self, y, t):
+        nu = 1.0 / self.params["re"]
+        f = 8.0 * nu * self.reference_velocity
+        u = f / (2 * nu) * y * (1 - y)
+        for k in range(self.params["terms"]):
+            n = 2 * k + 1
+            u -= (4 * f / (nu * math.pi ** 3 * n ** 3) * np.sin(n * math.pi * y)
+                  * math.exp(-n * n * math.pi ** 2 * nu * t))
+        return u
+
+
+class Couette(_Channel):
+    name = "couette"
+    summary = "start-up plane Couette flow (moving upper wall); vs analytic series"
+    reference = "analytic series (e.g. Morris, Fox & Zhu 1997)"
+    metrics_doc = {"l2_error": "RMS error of u(y) at t_end / wall speed",
+                   "v_rms": "RMS of the wall-normal velocity"}
+    moving_wall_speed = 1.0
+
+    def exact_u(self, y, t):
+        nu = 1.0 / self.params["re"]
+        V = self.moving_wall_speed
+        u = V * y
+        for n in range(1, self.params["terms"] + 1):
+            u += (2 * V * (-1) ** n / (n * math.pi) * np.sin(n * math.pi * y)
+                  * math.exp(-n * n * math.pi ** 2 * nu * t))
+        return u

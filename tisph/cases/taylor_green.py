@@ -1,0 +1,104 @@
+"""Taylor–Green vortex: periodic unit box, Re = 100 by default.
+
+Reference (``../shared/notes/references.md``; Taylor & Green 1937): with L = U = 1, ν = 1/Re,
+u = −U e^{bt} cos 2πx sin 2πy, v = U e^{bt} sin 2πx cos 2πy,
+p = −U² e^{2bt}(cos 4πx + cos 4πy)/4, b = −8π²/Re; kinetic energy decays as e^{2bt}.
+
+Metrics:
+- ``decay_rate_error``: relative error of the fitted kinetic-energy decay rate against the
+  analytic 16π²/Re (least squares on ln E(t) over the whole run).
+- ``l2_error``: RMS velocity error at t_end over the analytic peak speed U e^{b t_end}.
+
+Default start: a regular lattice with the exact initial pressure, a small background pressure
+and particle shifting, which keep the lattice from degrading after t ≈ 0.1.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..fields.state import FLUID
+from ..params import Param
+from ..simulation import Callback, IterationInterval
+from .base import Scene, as_domain, lattice, particle_arrays
+
+
+class TaylorGreen(Scene):
+    name = "taylor-green"
+    summary = "2D periodic Taylor-Green vortex, Re = 100; energy decay vs analytic"
+    reference = "Taylor & Green 1937 (analytic)"
+    parameters = {
+        "re": Param(100.0, "Reynolds number U L / nu", min=0.0, min_exclusive=True),
+        "resolution": Param(50, "particles along the box side", "int", min=8, max=4000),
+        "perturbation": Param(0.0, "random start displacement, fraction of dx", min=0.0,
+                              max=0.5),
+        "energy_every": Param(10, "kinetic-energy sampling interval in steps", "int", min=1),
+    }
+    defaults_override = {"background_pressure": 0.05, "shifting": True,
+                         "density_diffusion": False}
+    metrics_doc = {
+        "decay_rate_error": "relative error of the fitted KE decay rate vs 16 pi^2/Re",
+        "l2_error": "RMS velocity error at t_end / analytic peak speed",
+        "decay_rate": "fitted KE decay rate",
+    }
+    t_end_default = 1.0
+    reference_velocity = 1.0
+
+    def exact(self, x: np.ndarray, t: float):
+        b = -8.0 * math.pi ** 2 / self.params["re"]
+        e = math.exp(b * t)
+        u = -e * np.cos(2 * np.pi * x[:, 0]) * np.sin(2 * np.pi * x[:, 1])
+        v = e * np.sin(2 * np.pi * x[:, 0]) * np.cos(2 * np.pi * x[:, 1])
+        p = -e * e * (np.cos(4 * np.pi * x[:, 0]) + np.cos(4 * np.pi * x[:, 1])) / 4.0
+        return np.stack([u, v], axis=1), p
+
+    def build(self):
+        p = self.params
+        n = p["resolution"]
+        dx, h = self.spacing_and_h(1.0, n)
+        x = lattice([0.0, 0.0], [1.0, 1.0], dx)
+        if p["perturbation"] > 0:
+            rng = np.random.default_rng(p["seed"])
+            x = (x + rng.uniform(-1, 1, x.shape) * p["perturbation"] * dx) % 1.0
+        vel, pres = self.exact(x, 0.0)
+        eos = self.make_eos(self.reference_velocity)
+        parts = particle_arrays(x, np.full(len(x), FLUID), eos.rho0, dx, vel)
+        base = (pres - 0.0) / eos.b + 1.0
+        parts["rho"] = eos.rho0 * base ** (1.0 / eos.gamma)
+        parts["m"] = parts["rho"] * dx ** 2
+        nu = 1.0 / p["re"]
+        effects = self.fluid_effects(nu, None)
+        return self.spec(dx, h, as_domain([0, 0], [1, 1], [True, True]), parts, eos, effects)
+
+    def callbacks(self, sim, out_dir):
+        self._energy = []
+        model = sim.model
+
+        def record(sim):
+            v = model.state.v.to_numpy()
+            m = model.state.m.to_numpy()
+            self._energy.append((sim.time, float(0.5 * np.sum(m * np.sum(v * v, axis=1)))))
+
+        return [Callback(record, IterationInterval(self.params["energy_every"]),
+                         name="kinetic_energy", at_start=True)]
+
+    def metrics(self, sim) -> dict:
+        re = self.params["re"]
+        rate_exact = 16.0 * math.pi ** 2 / re
+        e = np.array(self._energy)
+        out = {}
+        if len(e) >= 3:
+            slope = np.polyfit(e[:, 0], np.log(e[:, 1]), 1)[0]
+            out["decay_rate"] = float(-slope)
+            out["decay_rate_exact"] = rate_exact
+            out["decay_rate_error"] = float(abs(-slope - rate_exact) / rate_exact)
+        st = sim.model.state
+        x = st.x.to_numpy()
+        v = st.v.to_numpy()
+        ve, _ = self.exact(x, sim.time)
+        peak = math.exp(-8.0 * math.pi ** 2 / re * sim.time)
+        out["l2_error"] = float(np.sqrt(np.mean(np.sum((v - ve) ** 2, axis=1))) / peak)
+        out["kinetic_energy_history"] = e.tolist()
+        return out

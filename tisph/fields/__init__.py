@@ -1,0 +1,1 @@
+"""Particle state (structure of arrays) and neighbour search."""

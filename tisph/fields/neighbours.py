@@ -1,0 +1,240 @@
+"""Uniform cell grid built by counting sort, and a Verlet neighbour list on top of it.
+
+Binning: atomic counts per cell, a serial prefix sum (the parallel executor is CUDA/Vulkan
+only), a scatter into ``order``. Cell size = the list radius = kernel support × (1 + skin), so
+that the 3^d neighbouring cells hold every candidate. The list is rebuilt only when the largest
+displacement since the last build exceeds half the skin (or a pass asks for it, e.g. after
+particles were recycled at an open boundary). At every rebuild the particle state is
+reordered by cell (``reorder=True``), which keeps neighbours close in memory.
+
+Dimension-generic: all loops over axes are ``ti.static``; periodicity is fixed per axis.
+"""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from .state import SPARE, ParticleState
+
+
+@ti.data_oriented
+class NeighbourSearch:
+    def __init__(self, state: ParticleState, lo, hi, periodic, support: float, dx: float,
+                 skin: float = 0.25, reorder: bool = True, max_neighbours: int | None = None):
+        dim = state.dim
+        self.state = state
+        self.dim = dim
+        self.lo = [float(v) for v in lo]
+        self.hi = [float(v) for v in hi]
+        self.periodic = [bool(p) for p in periodic]
+        if len(self.lo) != dim or len(self.hi) != dim or len(self.periodic) != dim:
+            raise ValueError("lo, hi and periodic need one entry per dimension")
+        self.support = float(support)
+        self.radius = self.support * (1.0 + skin)
+        self.skin = self.radius - self.support
+        self.reorder = reorder
+        self.length = [self.hi[a] - self.lo[a] for a in range(dim)]
+        nc, cell = [], []
+        for a in range(dim):
+            if self.periodic[a]:
+                k = int(math.floor(self.length[a] / self.radius))
+                if k < 3:
+                    raise ValueError(f"periodic axis {a} is shorter than 3 list radii "
+                                     f"({self.length[a]:.4g} < 3×{self.radius:.4g})")
+                nc.append(k)
+                cell.append(self.length[a] / k)
+            else:
+                nc.append(max(1, int(math.ceil(self.length[a] / self.radius))))
+                cell.append(self.radius)
+        self.ncell = nc
+        self.cell = cell
+        self.total_cells = int(np.prod(nc))
+        if max_neighbours is None:
+            vol = math.pi * self.radius ** 2 if dim == 2 else 4.0 / 3.0 * math.pi * self.radius ** 3
+            max_neighbours = int(1.5 * vol / dx ** dim) + 16
+        self.max_neighbours = int(max_neighbours)
+        n = state.n
+        self.cell_count = ti.field(ti.i32, shape=self.total_cells + 1)
+        self.cell_start = ti.field(ti.i32, shape=self.total_cells + 1)
+        self.cell_cursor = ti.field(ti.i32, shape=self.total_cells + 1)
+        self.particle_cell = ti.field(ti.i32, shape=n)
+        self.order = ti.field(ti.i32, shape=n)
+        self.x_ref = ti.Vector.field(dim, state.dtype, shape=n)
+        self.nbr_count = ti.field(ti.i32, shape=n)
+        self.nbr = ti.field(ti.i32, shape=(n, self.max_neighbours))
+        self.overflow = ti.field(ti.i32, shape=())
+        self.max_disp = ti.field(state.dtype, shape=())
+        self.builds = 0
+        self.force_rebuild = True
+
+    # ---------------------------------------------------------------- geometry helpers
+    @ti.func
+    def delta(self, xi, xj):
+        """x_i − x_j, with the minimum-image convention on periodic axes."""
+        d = xi - xj
+        for a in ti.static(range(self.dim)):
+            if ti.static(self.periodic[a]):
+                d[a] -= self.length[a] * ti.round(d[a] / self.length[a])
+        return d
+
+    @ti.func
+    def cell_of(self, x):
+        c = ti.Vector.zero(ti.i32, self.dim)
+        for a in ti.static(range(self.dim)):
+            k = ti.cast(ti.floor((x[a] - self.lo[a]) / self.cell[a]), ti.i32)
+            if ti.static(self.periodic[a]):
+                k = (k % self.ncell[a] + self.ncell[a]) % self.ncell[a]
+            else:
+                k = ti.min(ti.max(k, 0), self.ncell[a] - 1)
+            c[a] = k
+        return c
+
+    @ti.func
+    def linear(self, c):
+        idx = 0
+        stride = 1
+        for a in ti.static(range(self.dim)):
+            idx += c[a] * stride
+            stride *= self.ncell[a]
+        return idx
+
+    # ---------------------------------------------------------------- counting sort
+    @ti.kernel
+    def _count(self):
+        for c in self.cell_count:
+            self.cell_count[c] = 0
+            self.cell_cursor[c] = 0
+        for i in range(self.state.n):
+            c = self.total_cells
+            if self.state.kind[i] != SPARE:
+                c = self.linear(self.cell_of(self.state.x[i]))
+            self.particle_cell[i] = c
+            ti.atomic_add(self.cell_count[c], 1)
+
+    @ti.kernel
+    def _prefix(self):
+        ti.loop_config(serialize=True)
+        for c in range(self.total_cells + 1):
+            if c == 0:
+                self.cell_start[c] = 0
+            else:
+                self.cell_start[c] = self.cell_start[c - 1] + self.cell_count[c - 1]
+
+    @ti.kernel
+    def _scatter(self):
+        # serial, so that the order inside a cell (and so every later summation order) is
+        # the same on every run: bit-reproducible runs and exact resume
+        ti.loop_config(serialize=True)
+        for i in range(self.state.n):
+            c = self.particle_cell[i]
+            slot = ti.atomic_add(self.cell_cursor[c], 1)
+            self.order[self.cell_start[c] + slot] = i
+
+    @ti.kernel
+    def _after_permute(self):
+        for k in range(self.state.n):
+            self.order[k] = k
+        # particle_cell was computed before the permutation: recompute (no atomics needed)
+        for i in range(self.state.n):
+            c = self.total_cells
+            if self.state.kind[i] != SPARE:
+                c = self.linear(self.cell_of(self.state.x[i]))
+            self.particle_cell[i] = c
+
+    # ---------------------------------------------------------------- Verlet list
+    @ti.kernel
+    def _build_list(self):
+        self.overflow[None] = 0
+        r2 = self.radius * self.radius
+        for i in range(self.state.n):
+            cnt = 0
+            if self.state.kind[i] != SPARE:
+                xi = self.state.x[i]
+                ci = self.cell_of(xi)
+                for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+                    cj = ci + off
+                    inside = True
+                    for a in ti.static(range(self.dim)):
+                        if ti.static(self.periodic[a]):
+                            cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
+                        else:
+                            if cj[a] < 0 or cj[a] >= self.ncell[a]:
+                                inside = False
+                    if inside:
+                        lin = self.linear(cj)
+                        s0 = self.cell_start[lin]
+                        for s in range(s0, s0 + self.cell_count[lin]):
+                            j = self.order[s]
+                            d = self.delta(xi, self.state.x[j])
+                            if j != i and d.dot(d) < r2:
+                                if cnt < self.max_neighbours:
+                                    self.nbr[i, cnt] = j
+                                cnt += 1
+                if cnt > self.max_neighbours:
+                    ti.atomic_max(self.overflow[None], cnt)
+            self.nbr_count[i] = ti.min(cnt, self.max_neighbours)
+            self.x_ref[i] = self.state.x[i]
+
+    @ti.kernel
+    def _max_displacement(self) -> float:
+        m = 0.0
+        for i in range(self.state.n):
+            if self.state.kind[i] != SPARE:
+                d = self.delta(self.state.x[i], self.x_ref[i])
+                ti.atomic_max(m, d.norm())
+        return m
+
+    def bin(self) -> None:
+        """Counting sort of the particles into cells (``order``, ``cell_start``, ``cell_count``)."""
+        self._count()
+        self._prefix()
+        self._scatter()
+
+    def build(self) -> None:
+        """Bin, optionally reorder the particle state by cell, and rebuild the Verlet list."""
+        self.bin()
+        if self.reorder:
+            self.state.permute(self.order)
+            self._after_permute()
+        self._build_list()
+        self.builds += 1
+        self.force_rebuild = False
+        over = int(self.overflow[None])
+        if over:
+            from ..errors import InstabilityError
+
+            raise InstabilityError(
+                f"neighbour list overflow: a particle has {over} neighbours within "
+                f"{self.radius:.4g}, the list holds {self.max_neighbours}; particles are "
+                "clumping (check the pressure and dt) or raise max_neighbours",
+                {"check": "neighbour_overflow", "count": over})
+
+    def update(self) -> bool:
+        """Rebuild when stale; returns True when it rebuilt."""
+        if self.force_rebuild or 2.0 * self._max_displacement() > self.skin:
+            self.build()
+            return True
+        return False
+
+    def state_dict(self) -> dict:
+        """The list as it is, so that a resumed run sums in the same order."""
+        return {"nbr": self.nbr.to_numpy(), "nbr_count": self.nbr_count.to_numpy(),
+                "x_ref": self.x_ref.to_numpy(), "order": self.order.to_numpy(),
+                "cell_start": self.cell_start.to_numpy(),
+                "cell_count": self.cell_count.to_numpy(),
+                "particle_cell": self.particle_cell.to_numpy(), "builds": self.builds}
+
+    def load_state_dict(self, d: dict) -> None:
+        for k in ("nbr", "nbr_count", "x_ref", "order", "cell_start", "cell_count",
+                  "particle_cell"):
+            f = getattr(self, k)
+            f.from_numpy(d[k].astype(f.to_numpy().dtype))
+        self.builds = int(d["builds"])
+        self.force_rebuild = False
+
+    def describe(self) -> dict:
+        return {"cells": self.ncell, "cell_size": self.cell, "list_radius": self.radius,
+                "skin": self.skin, "max_neighbours": self.max_neighbours,
+                "periodic": self.periodic, "reorder": self.reorder}

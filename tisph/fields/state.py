@@ -1,0 +1,121 @@
+"""Particle state as plain structure-of-arrays Taichi fields, sized once per run.
+
+Every per-particle quantity lives here, registered by name, so that reordering by cell,
+checkpoints and snapshots see all of it. Effects add their own fields (eddy viscosity, wall
+shear stress, ...) through :meth:`ParticleState.add`; a scene that does not enable an effect
+never allocates its fields.
+"""
+
+
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from ..backend import float_dtype
+
+# particle kinds
+FLUID = 0
+WALL = 1
+INLET = 2
+OUTLET = 3
+SPARE = 4  # parked: excluded from the neighbour search and from every pass
+KIND_NAMES = {FLUID: "fluid", WALL: "wall", INLET: "inlet", OUTLET: "outlet", SPARE: "spare"}
+
+
+@dataclass
+class FieldSpec:
+    name: str
+    shape: tuple  # () scalar, (dim,) vector, (dim, dim) matrix
+    dtype: str  # "float" or "int"
+    owner: str  # "core" or the effect that asked for it
+    doc: str
+
+
+@ti.data_oriented
+class ParticleState:
+    """SoA particle fields: position ``x``, velocity ``v``, density ``rho``, pressure ``p``,
+    mass ``m``, kind ``kind``, the rates ``drho`` and ``acc``, and a stable id ``pid``."""
+
+    def __init__(self, n: int, dim: int):
+        if n <= 0:
+            raise ValueError("particle count must be positive")
+        if dim not in (2, 3):
+            raise ValueError("dim must be 2 or 3")
+        self.n = n
+        self.dim = dim
+        self.dtype = float_dtype()
+        self.specs: dict[str, FieldSpec] = {}
+        self.fields: dict[str, ti.Field] = {}
+        self.x = self.add("x", (dim,), "core", "position")
+        self.v = self.add("v", (dim,), "core", "velocity")
+        self.acc = self.add("acc", (dim,), "core", "acceleration dv/dt (last evaluation)")
+        self.rho = self.add("rho", (), "core", "density")
+        self.drho = self.add("drho", (), "core", "density rate drho/dt (last evaluation)")
+        self.p = self.add("p", (), "core", "pressure")
+        self.m = self.add("m", (), "core", "mass")
+        self.kind = self.add("kind", (), "core", "particle kind (0 fluid, 1 wall, 2 inlet, "
+                             "3 outlet, 4 spare)", dtype="int")
+        self.pid = self.add("pid", (), "core", "stable particle id", dtype="int")
+
+    def add(self, name: str, shape: tuple, owner: str, doc: str, dtype: str = "float"):
+        """Allocate a per-particle field (once); a second request returns the same field."""
+        if name in self.fields:
+            return self.fields[name]
+        dt = self.dtype if dtype == "float" else ti.i32
+        if shape == ():
+            f = ti.field(dt, shape=self.n)
+        elif len(shape) == 1:
+            f = ti.Vector.field(shape[0], dt, shape=self.n)
+        else:
+            f = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
+        self.specs[name] = FieldSpec(name, tuple(shape), dtype, owner, doc)
+        self.fields[name] = f
+        setattr(self, name, f)
+        return f
+
+    def has(self, name: str) -> bool:
+        return name in self.fields
+
+    # ---- host transfer (outputs, checkpoints, tests; never on the per-step path) ----
+    def to_numpy(self, names=None) -> dict[str, np.ndarray]:
+        names = list(self.fields) if names is None else names
+        return {k: self.fields[k].to_numpy() for k in names}
+
+    def from_numpy(self, data: dict[str, np.ndarray]) -> None:
+        for k, arr in data.items():
+            if k not in self.fields:
+                continue
+            f = self.fields[k]
+            want = np.int32 if self.specs[k].dtype == "int" else (
+                np.float32 if self.dtype == ti.f32 else np.float64)
+            f.from_numpy(np.ascontiguousarray(arr, dtype=want))
+
+    def describe(self) -> list[dict]:
+        return [{"name": s.name, "shape": list(s.shape), "dtype": s.dtype, "owner": s.owner,
+                 "doc": s.doc} for s in self.specs.values()]
+
+    # ---- reordering support ----
+    @ti.kernel
+    def _gather_float(self, f: ti.template(), tmp: ti.template(), order: ti.template()):
+        for k in range(self.n):
+            tmp[k] = f[order[k]]
+        for k in range(self.n):
+            f[k] = tmp[k]
+
+    def permute(self, order: ti.Field) -> None:
+        """Reorder every registered field so that new[k] = old[order[k]]."""
+        if not hasattr(self, "_scratch"):
+            self._scratch = {}
+        for name, f in self.fields.items():
+            key = (self.specs[name].shape, self.specs[name].dtype)
+            if key not in self._scratch:
+                dt = self.dtype if key[1] == "float" else ti.i32
+                shape = key[0]
+                if shape == ():
+                    self._scratch[key] = ti.field(dt, shape=self.n)
+                elif len(shape) == 1:
+                    self._scratch[key] = ti.Vector.field(shape[0], dt, shape=self.n)
+                else:
+                    self._scratch[key] = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
+            self._gather_float(f, self._scratch[key], order)

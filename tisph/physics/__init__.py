@@ -1,0 +1,1 @@
+"""One module per physical effect; each provides small named Taichi units."""

@@ -1,0 +1,57 @@
+"""The protocol every physical effect follows.
+
+An effect is a small object named in the paper's language. It may
+- allocate per-particle fields (``allocate``), only when the scene enables it;
+- contribute pair terms to the fused neighbour pass: ``density_terms`` (each with a
+  ``ti.func density_rate(i, j, xij, r, gw)``) and ``force_terms`` (each with a
+  ``ti.func acceleration(i, j, xij, r, gw)``);
+- contribute per-particle accelerations (``particle_terms``: ``ti.func particle_acceleration(i)``);
+- add named passes at fixed points of the step (``passes``: a list of ``Pass``);
+- bound the time step (``dt_limits``: callables returning ``(name, dt)``).
+Nothing that is not enabled is allocated, compiled or run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+# points of the step where passes run, in this order
+STAGES = ("post_drift", "pre_rates", "post_rates", "post_step")
+
+
+@dataclass
+class Pass:
+    name: str
+    stage: str
+    run: Callable[..., None]  # called as run(model, dt)
+    doc: str = ""
+
+
+class Effect:
+    name = "effect"
+    doc = ""
+
+    def allocate(self, model) -> None:
+        """Register per-particle fields on ``model.state``."""
+
+    def setup(self, model) -> None:
+        """Called once every effect has allocated; build Taichi objects here."""
+
+    def density_terms(self) -> list:
+        return []
+
+    def force_terms(self) -> list:
+        return []
+
+    def particle_terms(self) -> list:
+        return []
+
+    def passes(self) -> list[Pass]:
+        return []
+
+    def dt_limits(self) -> list:
+        return []
+
+    def describe(self) -> dict:
+        return {"name": self.name, "doc": self.doc}

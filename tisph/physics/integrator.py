@@ -1,0 +1,116 @@
+"""Time integration: kick–drift–kick leapfrog with an adaptive time step.
+
+Scheme (Monaghan 2005, section 9; the velocity-Verlet form):
+    v^{n+½} = v^n + ½Δt a^n,   ρ^{n+½} = ρ^n + ½Δt (dρ/dt)^n
+    x^{n+1} = x^n + Δt v^{n+½}
+    a^{n+1}, (dρ/dt)^{n+1} evaluated at (x^{n+1}, v^{n+½}, ρ^{n+½})
+    v^{n+1} = v^{n+½} + ½Δt a^{n+1},  ρ^{n+1} = ρ^{n+½} + ½Δt (dρ/dt)^{n+1}
+It is symplectic and second order for the conservative (pressure) part, and needs one
+neighbour pass per step — half the cost of a predictor–corrector for the same order, which
+is why it is chosen here.
+
+Time step (Adami et al. 2012 eq. 36–38; Monaghan 1992):
+    Δt = min( C_cfl h/(c_s + |v|_max),  C_f √(h/|a|_max),  C_ν h²/(ν + ν_T,max), effect limits )
+with C_cfl = 0.25, C_f = 0.25, C_ν = 0.125 by default.
+"""
+
+
+import math
+
+import taichi as ti
+
+from ..fields.state import FLUID, INLET
+
+
+@ti.data_oriented
+class KickDriftKick:
+    name = "kick_drift_kick"
+
+    def __init__(self, model):
+        self.state = model.state
+        self.nbrs = model.nbrs
+        self.turbulence = model.turbulence
+        self.red = ti.field(model.state.dtype, shape=3)
+
+    @ti.kernel
+    def kick(self, dt: float):
+        s = self.state
+        for i in range(s.n):
+            k = s.kind[i]
+            if k == FLUID:
+                s.v[i] += dt * s.acc[i]
+                s.rho[i] += dt * s.drho[i]
+            elif k == INLET:
+                s.rho[i] += dt * s.drho[i]
+
+    @ti.kernel
+    def drift(self, dt: float):
+        s = self.state
+        for i in range(s.n):
+            if s.kind[i] == FLUID:
+                x = s.x[i] + dt * s.v[i]
+                for a in ti.static(range(s.dim)):
+                    if ti.static(self.nbrs.periodic[a]):
+                        lo = self.nbrs.lo[a]
+                        L = self.nbrs.length[a]
+                        x[a] = lo + (x[a] - lo) - L * ti.floor((x[a] - lo) / L)
+                s.x[i] = x
+
+    @ti.kernel
+    def _reduce(self):
+        s = self.state
+        vmax = 0.0
+        amax = 0.0
+        numax = 0.0
+        for i in range(s.n):
+            if s.kind[i] == FLUID:
+                ti.atomic_max(vmax, s.v[i].norm())
+                ti.atomic_max(amax, s.acc[i].norm())
+                ti.atomic_max(numax, self.turbulence.eddy_viscosity(i))
+        self.red[0] = vmax
+        self.red[1] = amax
+        self.red[2] = numax
+
+    def reductions(self) -> dict:
+        self._reduce()
+        r = self.red.to_numpy()
+        return {"v_max": float(r[0]), "a_max": float(r[1]), "nu_t_max": float(r[2])}
+
+
+class TimeStepLimiter:
+    """Chooses Δt from the criteria above; remembers which one limited it."""
+
+    def __init__(self, model, cfl: float = 0.25, force: float = 0.25, viscous: float = 0.125,
+                 fixed_dt: float | None = None, limiter: bool = True):
+        self.model = model
+        self.c = {"cfl": cfl, "force": force, "viscous": viscous}
+        self.fixed_dt = fixed_dt
+        self.limiter = limiter
+        self.last = {}
+
+    def criteria(self, red: dict) -> dict:
+        m = self.model
+        h = m.h
+        out = {"cfl": self.c["cfl"] * h / (m.eos.c0 + red["v_max"])}
+        out["force"] = (self.c["force"] * math.sqrt(h / red["a_max"]) if red["a_max"] > 0
+                        else float("inf"))
+        for eff in m.effects:
+            for name, fn in eff.dt_limits():
+                out[name] = fn(m, red)
+        return out
+
+    def __call__(self, red: dict) -> float:
+        crit = self.criteria(red)
+        self.last = dict(crit)
+        if self.fixed_dt is not None:
+            if self.limiter:
+                dt = min(self.fixed_dt, min(crit.values()))
+                self.last["limited_by"] = ("fixed" if dt == self.fixed_dt
+                                           else min(crit, key=crit.get))
+            else:
+                dt = self.fixed_dt
+                self.last["limited_by"] = "fixed (limiter off)"
+            return dt
+        name = min(crit, key=crit.get)
+        self.last["limited_by"] = name
+        return crit[name]

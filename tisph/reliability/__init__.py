@@ -1,0 +1,1 @@
+"""Instability watch, checkpoints and resume."""

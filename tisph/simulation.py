@@ -1,0 +1,157 @@
+"""The solver loop, and outputs as callbacks on a schedule (after Oceananigans' ``Simulation``).
+
+The loop knows nothing of snapshots, movies, averages, probes or checkpoints: each is a
+``Callback`` with a schedule (``IterationInterval``, ``TimeInterval``, ``WallTimeInterval``)
+that the loop asks after every step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+
+class Schedule(Protocol):
+    def due(self, sim: "Simulation") -> bool: ...
+
+
+@dataclass
+class IterationInterval:
+    """Every ``k`` steps."""
+
+    k: int
+
+    def __post_init__(self):
+        if self.k < 1:
+            raise ValueError("IterationInterval needs k >= 1")
+
+    def due(self, sim) -> bool:
+        return sim.iteration % self.k == 0
+
+    def state_dict(self):
+        return {}
+
+    def load_state_dict(self, d):
+        pass
+
+
+class TimeInterval:
+    """Every ``interval`` units of simulated time, counted from ``start``."""
+
+    def __init__(self, interval: float, start: float = 0.0):
+        if interval <= 0:
+            raise ValueError("TimeInterval needs a positive interval")
+        self.interval = float(interval)
+        self.start = float(start)
+        self.next = self.start + self.interval
+
+    def due(self, sim) -> bool:
+        if sim.time + 1e-12 * max(1.0, abs(sim.time)) >= self.next:
+            k = math.floor((sim.time - self.start) / self.interval + 1e-9) + 1
+            self.next = self.start + k * self.interval
+            return True
+        return False
+
+    def state_dict(self):
+        return {"next": self.next}
+
+    def load_state_dict(self, d):
+        self.next = float(d["next"])
+
+
+class WallTimeInterval:
+    """Every ``seconds`` of wall-clock time."""
+
+    def __init__(self, seconds: float):
+        if seconds <= 0:
+            raise ValueError("WallTimeInterval needs positive seconds")
+        self.seconds = float(seconds)
+        self.last = time.perf_counter()
+
+    def due(self, sim) -> bool:
+        now = time.perf_counter()
+        if now - self.last >= self.seconds:
+            self.last = now
+            return True
+        return False
+
+    def state_dict(self):
+        return {}
+
+    def load_state_dict(self, d):
+        self.last = time.perf_counter()
+
+
+class Callback:
+    """``func(sim)`` on ``schedule``; ``finalize(sim)`` once at the end (optional)."""
+
+    def __init__(self, func: Callable, schedule: Schedule, name: str | None = None,
+                 finalize: Callable | None = None, at_start: bool = False):
+        self.func = func
+        self.schedule = schedule
+        self.name = name or getattr(func, "__name__", "callback")
+        self.finalize = finalize
+        self.at_start = at_start
+
+
+class Simulation:
+    """Advances a model to ``t_end``; owns time, iteration and the callbacks."""
+
+    def __init__(self, model, t_end: float, callbacks: list[Callback] | None = None,
+                 max_steps: int | None = None):
+        if not t_end > 0:
+            raise ValueError("t_end must be positive")
+        self.model = model
+        self.t_end = float(t_end)
+        self.callbacks = list(callbacks or [])
+        self.max_steps = max_steps
+        self.time = 0.0
+        self.iteration = 0
+        self.dt = None
+        self.wall_seconds = 0.0
+        self.stop_requested = False
+        self.completed = False
+        self.particle_steps = 0
+
+    def add_callback(self, cb: Callback) -> None:
+        self.callbacks.append(cb)
+
+    def run(self) -> "Simulation":
+        t0 = time.perf_counter()
+        model = self.model
+        if not model.primed:
+            model.prime()
+            if self.iteration == 0:
+                for cb in self.callbacks:
+                    if cb.at_start:
+                        cb.func(self)
+        n = model.state.n
+        try:
+            while self.time < self.t_end * (1 - 1e-12) and not self.stop_requested:
+                if self.max_steps is not None and self.iteration >= self.max_steps:
+                    break
+                dt = model.dt
+                if self.time + dt > self.t_end:
+                    dt = self.t_end - self.time
+                self.dt = dt
+                model.step(dt)
+                self.time += dt
+                self.iteration += 1
+                self.particle_steps += n
+                model.next_dt()
+                for cb in self.callbacks:
+                    if cb.schedule.due(self):
+                        cb.func(self)
+        finally:
+            self.wall_seconds += time.perf_counter() - t0
+        self.completed = self.time >= self.t_end * (1 - 1e-12)
+        for cb in self.callbacks:
+            if cb.finalize is not None:
+                cb.finalize(self)
+        return self
+
+    @property
+    def particle_steps_per_second(self) -> float:
+        return self.particle_steps / self.wall_seconds if self.wall_seconds > 0 else 0.0
