@@ -127,9 +127,13 @@ class Model:
 
     # ---------------------------------------------------------------- the step
     def compute_rates(self, dt: float) -> None:
+        """Density pass and density update by dt, then the pressure-side passes and the
+        force pass (see ``physics/integrator.py`` for why in this order)."""
+        self.interaction.density_pass()
+        self.integrator.advance_density(dt)
         for p in self.stage_passes["pre_rates"]:
             p.run(self, dt)
-        self.interaction.run()
+        self.interaction.force_pass()
         for p in self.stage_passes["post_rates"]:
             p.run(self, dt)
 
@@ -160,15 +164,21 @@ class Model:
     # ---------------------------------------------------------------- introspection
     def pipeline(self) -> list[dict]:
         """The ordered passes one step runs (what ``--explain`` prints)."""
-        out = [{"pass": "kick", "doc": "v += dt/2 a, rho += dt/2 drho (fluid)"},
+        out = [{"pass": "kick", "doc": "v += dt/2 a (fluid)"},
                {"pass": "drift", "doc": "x += dt v (fluid), periodic wrap"}]
         out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["post_drift"]]
         out.append({"pass": "neighbour_update", "doc": "rebuild Verlet list (and reorder by "
                     "cell) when max displacement > skin/2"})
+        desc = self.interaction.describe()
+        out.append({"pass": "density_pass", "terms": desc["density_terms"],
+                    "doc": "drho/dt at (x^{n+1}, v^{n+1/2})"})
+        out.append({"pass": "advance_density", "doc": "rho += dt drho (fluid)"})
         out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["pre_rates"]]
-        out.append({"pass": "fused_interaction", **self.interaction.describe()})
+        out.append({"pass": "force_pass", "terms": desc["force_terms"],
+                    "particle_terms": desc["particle_terms"],
+                    "doc": "dv/dt at (x^{n+1}, rho^{n+1}, v^{n+1/2})"})
         out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["post_rates"]]
-        out.append({"pass": "kick", "doc": "v += dt/2 a, rho += dt/2 drho (fluid)"})
+        out.append({"pass": "kick", "doc": "v += dt/2 a (fluid)"})
         out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["post_step"]]
         return out
 
@@ -183,7 +193,7 @@ class Model:
             "pipeline": self.pipeline(),
             "fields": self.state.describe(),
             "neighbours": self.nbrs.describe(),
-            "time_step": {"scheme": "kick-drift-kick leapfrog (velocity Verlet)",
+            "time_step": {"scheme": "kick-drift-kick leapfrog (velocity Verlet), density drifted with positions",
                           **self.limiter.c, "fixed_dt": self.limiter.fixed_dt,
                           "limiter": self.limiter.limiter},
         }

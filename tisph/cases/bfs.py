@@ -1,13 +1,392 @@
-"""Backward-facing step (placeholder until its issue lands)."""
+"""Backward-facing step of Ting, Prakash, Cleary & Thompson (2006), after Kim, Kline &
+Johnston (1980) and Speziale & Ngo (1988).
 
-from .base import Scene
+Geometry (non-dimensional, H2 = 1, U = 1): expansion ratio H2/H1 (default 3/2), step height
+h = H2 − H1 = 1/3. The step corner is at x = 0; downstream the channel is 0 ≤ y ≤ 1, upstream
+h ≤ y ≤ 1. The inlet channel is ``inlet_length`` step heights long (default 4 h: the
+developed profile is imposed there, and the step's pressure field reaches about one channel
+height upstream), the downstream channel ``outlet_length`` step heights (default 30 h, more
+than four times the expected reattachment length 7 h, so that the pressure outlet does not
+pull on the bubble and the secondary bubbles behind it fit). Lengths are reported in step
+heights x/h, as Kim et al. and the paper's Table 1 do.
+
+Re = U H2/ν = 132,000 by default, U the mean inlet centre-line velocity. The inlet profile
+is the 1/7 power law of a fully developed turbulent channel (``inlet_profile=power``),
+optionally parabolic (laminar) or uniform. Effects: continuity (eq. 2), Tait EOS (eq. 4–5,
+c_s = 10 U), momentum with Cleary's viscosity (eq. 3), the Smagorinsky SPS eddy viscosity
+(eq. 6–7, ``sps``) and the log-law wall functions (eq. 8–9, ``wall_function``), δ-SPH, walls
+(generalised by default, ``wall=repulsive`` for the paper's Lennard-Jones boundary force).
+
+Metrics: ``reattachment_length`` (x/h, mean field), ``reattachment_interval`` (95 % batch
+means), ``instantaneous_reattachment`` (range of the time series), ``separation_points``
+(per wall, x/h), ``density_variation`` = max |ρ/ρ0 − 1| of the fluid, ``mass_flux_balance``
+(relative difference of mass in and out over the averaging window), ``averaging_start``.
+"""
+
+import math
+
+import numpy as np
+
+from ..errors import UserError
+from ..fields.state import FLUID, INLET, OUTLET, SPARE, WALL
+from ..params import Param
+from ..physics.open_boundary import OpenBoundary
+from ..physics.turbulence import SmagorinskyViscosity
+from ..physics.wall_function import WallFunction
+from ..simulation import Callback, TimeInterval
+from .base import Scene, as_domain
+
+PRESETS = {"40k": 40062, "160k": 160122, "360k": 360482}
+# particle-steps per second assumed for the run-time estimate (2-core CPU, measured)
+ASSUMED_THROUGHPUT = {"cpu": 1.2e6}
 
 
 class BackwardFacingStep(Scene):
     name = "bfs"
-    summary = "backward-facing step, Re 132,000 (Ting et al. 2006) (not built yet)"
+    summary = "turbulent backward-facing step, Re 132,000 (Ting et al. 2006; Kim et al. 1980)"
+    reference = "Kim, Kline & Johnston 1980: mean reattachment 7.0 +- 1 h"
+    parameters = {
+        "re": Param(132000.0, "Reynolds number U H2 / nu", min=0.0, min_exclusive=True),
+        "expansion_ratio": Param(1.5, "H2/H1", min=1.0, min_exclusive=True, max=10.0),
+        "resolution": Param(30, "particles across the downstream channel H2", "int", min=6,
+                            max=3000),
+        "inlet_length": Param(4.0, "inlet channel length upstream of the step, in h",
+                              min=1.0),
+        "outlet_length": Param(30.0, "channel length downstream of the step, in h", min=4.0),
+        "inlet_profile": Param("power", "inlet velocity profile", "choice",
+                               ("power", "parabolic", "uniform")),
+        "power_law": Param(7.0, "exponent n of the u ~ y^(1/n) inlet profile", min=1.0),
+        "ramp_time": Param(0.0, "inlet velocity ramp-up time (0: start at full speed from "
+                           "the mass-consistent initial field)", min=0.0),
+        "sps": Param(True, "Smagorinsky sub-particle-scale viscosity (eq. 6-7)", "onoff"),
+        "cs": Param(0.2, "Smagorinsky constant C_S", min=0.0, max=1.0),
+        "filter_width": Param(1.0, "filter width Delta in units of h", min=0.1, max=10.0),
+        "wall_function": Param(True, "log-law wall functions (eq. 8-9)", "onoff"),
+        "wall_function_mode": Param("instantaneous", "tau_w from this step or the previous",
+                                    "choice", ("instantaneous", "previous")),
+        "wall_function_iterations": Param(1, "Newton iterations on eq. 9 per step", "int",
+                                          min=1, max=100),
+        "min_outflow_speed": Param(0.2, "least streamwise speed in the outflow buffer (U)",
+                                   min=0.0, max=2.0),
+        "outlet_density": Param("reference", "outflow-buffer density: rho0 (p = 0, a pressure "
+                                "outlet) or extrapolated from the fluid", "choice",
+                                ("reference", "extrapolate")),
+        "sponge_length": Param(3.0, "outlet sponge layer length, in h (0 = none)", min=0.0),
+        "sponge_rate": Param(20.0, "outlet sponge relaxation rate at the outlet (1/time)",
+                             min=0.0),
+        "spare_fraction": Param(0.03, "parked particles for recycling, fraction of fluid",
+                                min=0.001, max=0.5),
+        "averaging_start": Param(-1.0, "start of time averaging; -1 = from the steadiness "
+                                 "check of the probes", min=-1.0),
+        "sample_interval": Param(0.05, "sim time between samples of the mean field",
+                                 min=0.0, min_exclusive=True),
+        "batch_span": Param(2.0, "sim time per averaging batch", min=0.0, min_exclusive=True),
+        "grid_spacing": Param(1.0, "mean-field grid spacing in particle spacings", min=0.25,
+                              max=10.0),
+    }
+    defaults_override = {"density_band": 0.05}
+    metrics_doc = {
+        "reattachment_length": "mean reattachment length x_R/h (mean u = 0 on the lower wall)",
+        "reattachment_interval": "95 % confidence half-width from batch means (x/h)",
+        "instantaneous_reattachment": "min/mean/max of the instantaneous x_R/h",
+        "separation_points": "separation/reattachment points per wall (x/h)",
+        "density_variation": "max |rho/rho0 - 1| over the fluid (paper requires < 1 %)",
+        "mass_flux_balance": "(mass in - mass out)/mass in over the averaging window",
+    }
+    t_end_default = 40.0
+    reference_velocity = 1.0
+    energy_source = True
+    panel_interval = 8.0
+    snapshot_interval = 4.0
 
+    # ------------------------------------------------------------ geometry
+    @property
+    def h_step(self) -> float:
+        return 1.0 - 1.0 / self.params["expansion_ratio"]
+
+    def spacing(self) -> float:
+        r = self.params["resolution"]
+        hs = self.h_step
+        k = max(2, round(hs * r))  # particles across the step: an integer, walls aligned
+        return hs / k
+
+    def validate(self) -> None:
+        hs = self.h_step
+        if hs * self.params["resolution"] < 2:
+            raise UserError(f"--resolution {self.params['resolution']} leaves fewer than 2 "
+                            f"particles across the step (h = {hs:.3g}); raise it")
+        st = self.params["averaging_start"]
+        if st >= 0 and getattr(self, "_t_end", None) is not None and st >= self._t_end:
+            raise UserError("averaging_start must come before t_end")
+
+    def check_t_end(self, t_end: float) -> None:
+        self._t_end = t_end
+        st = self.params["averaging_start"]
+        if st >= 0 and st >= t_end:
+            raise UserError(f"--set averaging_start={st} is not before --t-end {t_end}; "
+                            "average over a window that ends after it starts")
+
+    def set_resolution(self, resolution, particles) -> None:
+        if particles is not None:
+            key = str(particles).lower()
+            if key in PRESETS:
+                target = PRESETS[key]
+            else:
+                try:
+                    target = int(float(key.rstrip("k")) * (1000 if key.endswith("k") else 1))
+                except ValueError:
+                    raise UserError(f"--particles {particles}: use 40k, 160k, 360k or a "
+                                    "number") from None
+            if target < 500:
+                raise UserError(f"--particles {particles}: too few particles (>= 500)")
+            self.params["resolution"] = self.resolution_for(target)
+            self.target_particles = target
+            self.validate()
+            return
+        super().set_resolution(resolution, None)
+        self.validate()
+
+    def resolution_for(self, target: int) -> int:
+        best, err = None, None
+        for r in range(6, 3000):
+            self.params["resolution"] = r
+            n = len(self.geometry()[0])
+            e = abs(n - target)
+            if err is None or e < err:
+                best, err = r, e
+            if n > target:
+                break
+        return best
+
+    def fluid_boxes(self):
+        p = self.params
+        hs = self.h_step
+        x0 = -p["inlet_length"] * hs
+        x1 = p["outlet_length"] * hs
+        return x0, x1
+
+    def geometry(self):
+        """Particle positions and kinds: inlet buffer, fluid, outlet buffer, walls, spares."""
+        p = self.params
+        dx = self.spacing()
+        hs = self.h_step
+        h = p["h_ratio"] * dx
+        nl = max(p["wall_layers"], int(math.ceil(2 * h / dx))) if p["wall"] == "generalised" \
+            else p["wall_layers"]
+        x_in, x_out = self.fluid_boxes()
+        lb = math.ceil(1.2 * 2 * h / dx) * dx  # buffer length >= 1.2 supports
+        xa = x_in - lb
+        xb = x_out + lb
+        nx = round((xb - xa) / dx)
+        xb = xa + nx * dx
+        xs = xa + (np.arange(nx) + 0.5) * dx
+        ny = round(1.0 / dx)
+        ys = (np.arange(ny) + 0.5) * dx
+        gx, gy = np.meshgrid(xs, ys, indexing="ij")
+        gx, gy = gx.ravel(), gy.ravel()
+        inside = (gx >= 0) | (gy >= hs)
+        fx, fy = gx[inside], gy[inside]
+        kind = np.full(len(fx), FLUID)
+        kind[fx < x_in] = INLET
+        kind[fx >= x_out] = OUTLET  # buffers start full: no free surface at either end
+        # walls: solid lattice within nl spacings of the fluid
+        wxs = xa - nl * dx + (np.arange(nx + 2 * nl) + 0.5) * dx
+        wys = -nl * dx + (np.arange(ny + 2 * nl) + 0.5) * dx
+        wx, wy = np.meshgrid(wxs, wys, indexing="ij")
+        wx, wy = wx.ravel(), wy.ravel()
+        solid = (wy > 1.0) | (wy < 0.0) | ((wx < 0.0) & (wy < hs))
+        wx, wy = wx[solid], wy[solid]
+        nearest = self.nearest_fluid_point(wx, wy)
+        dist = np.hypot(nearest[:, 0] - wx, nearest[:, 1] - wy)
+        near = dist < nl * dx
+        wx, wy, nearest, dist = wx[near], wy[near], nearest[near], dist[near]
+        normal = np.stack([nearest[:, 0] - wx, nearest[:, 1] - wy], 1) / dist[:, None]
+        x = np.concatenate([np.stack([fx, fy], 1), np.stack([wx, wy], 1)])
+        kinds = np.concatenate([kind, np.full(len(wx), WALL)])
+        normals = np.concatenate([np.zeros((len(fx), 2)), normal])
+        depth = np.concatenate([np.zeros(len(fx)), dist])
+        geo = {"dx": dx, "h": h, "layers": nl, "x_in": x_in, "x_out": x_out, "buffer": lb,
+               "xa": xa, "xb": xb, "normal": normals, "depth": depth}
+        return x, kinds, geo
+
+    def nearest_fluid_point(self, x, y):
+        """Nearest point of the closed fluid region to each solid point (x, y)."""
+        hs = self.h_step
+        cands = []
+        # region A: x >= 0, 0 <= y <= 1
+        ax = np.maximum(x, 0.0)
+        ay = np.clip(y, 0.0, 1.0)
+        cands.append(np.stack([ax, ay], 1))
+        # region B: x < 0 (any), h <= y <= 1
+        by = np.clip(y, hs, 1.0)
+        cands.append(np.stack([x, by], 1))
+        d = [np.hypot(c[:, 0] - x, c[:, 1] - y) for c in cands]
+        pick = np.where(d[0] <= d[1], 0, 1)
+        return np.where(pick[:, None] == 0, cands[0], cands[1])
+
+    def inlet_velocity(self, y: np.ndarray) -> np.ndarray:
+        """u(y) in the inlet channel h <= y <= 1: U (2d/H1)^(1/n) with d the wall distance
+        (the 1/7 power law for n = 7), U 4η(1−η) (parabolic) or U (uniform)."""
+        hs = self.h_step
+        h1 = 1.0 - hs
+        eta = np.clip((y - hs) / h1, 0.0, 1.0)
+        prof = self.params["inlet_profile"]
+        if prof == "power":
+            d = np.minimum(eta, 1.0 - eta)
+            return (2.0 * d) ** (1.0 / self.params["power_law"])
+        if prof == "parabolic":
+            return 4.0 * eta * (1.0 - eta)
+        return np.ones_like(y)
+
+    def bulk_velocity(self) -> float:
+        y = np.linspace(self.h_step, 1.0, 2001)
+        return float(np.trapezoid(self.inlet_velocity(y), y) / (1.0 - self.h_step))
+
+    # ------------------------------------------------------------ model
     def build(self):
-        from ..errors import UserError
+        p = self.params
+        x, kind, geo = self.geometry()
+        self.geo = geo
+        dx, h = geo["dx"], geo["h"]
+        nf = int(np.sum(kind != WALL))
+        nspare = max(int(p["spare_fraction"] * nf), 4 * round(1.0 / dx))
+        park = [geo["xa"] - 0.5 * geo["layers"] * dx, -0.5 * geo["layers"] * dx]
+        x = np.concatenate([x, np.tile(park, (nspare, 1))])
+        kind = np.concatenate([kind, np.full(nspare, SPARE)])
+        n = len(x)
+        eos = self.make_eos(self.reference_velocity)
+        v = np.zeros((n, 2))
+        fl = (kind == FLUID) | (kind == INLET) | (kind == OUTLET)
+        # initial field: the inlet profile continues over the step as a jet, still fluid
+        # below it (mass-consistent, no suction at the step face)
+        v[fl, 0] = np.where(x[fl, 1] >= self.h_step, self.inlet_velocity(x[fl, 1]), 0.0)
+        if p["ramp_time"] > 0:
+            v[:] = 0.0  # start from rest and ramp the inflow
+        target = np.zeros((n, 2))
+        target[kind == INLET, 0] = self.inlet_velocity(x[kind == INLET, 1])
+        normal = np.concatenate([geo["normal"], np.zeros((nspare, 2))])
+        depth = np.concatenate([geo["depth"], np.zeros(nspare)])
+        parts = {"x": x, "v": v, "rho": np.full(n, eos.rho0), "p": np.zeros(n),
+                 "m": np.full(n, eos.rho0 * dx * dx), "kind": kind.astype(np.int32),
+                 "inlet_target_velocity": target, "wall_normal": normal, "wall_depth": depth}
+        nu = 1.0 / p["re"]
+        self.nu = nu
+        wall = self.make_wall(dx, self.reference_velocity)
+        turb = SmagorinskyViscosity(p["cs"], p["filter_width"] * h) if p["sps"] else None
+        extra = []
+        if p["wall_function"]:
+            extra.append(WallFunction(nu, eos.rho0, geo["layers"], p["wall_function_mode"],
+                                      p["wall_function_iterations"]))
+        self.open_boundary = OpenBoundary(geo["x_in"], geo["x_out"], geo["buffer"], eos.rho0,
+                                          ramp_time=p["ramp_time"],
+                                          min_outflow_speed=p["min_outflow_speed"],
+                                          park=park, outlet_density=p["outlet_density"],
+                                          sponge_length=p["sponge_length"] * self.h_step,
+                                          sponge_rate=p["sponge_rate"])
+        extra.append(self.open_boundary)
+        effects = self.fluid_effects(nu, wall, None, extra)
+        if p["wall_function"]:
+            for e in effects:
+                if e.name == "viscosity":
+                    e.skip_walls = True
+        lo = [geo["xa"] - geo["layers"] * dx - 2 * h, -geo["layers"] * dx - 2 * h]
+        hi = [geo["xb"] + geo["layers"] * dx + 2 * h, 1.0 + geo["layers"] * dx + 2 * h]
+        return self.spec(dx, h, as_domain(lo, hi, [False, False]), parts, eos, effects,
+                         wall=wall, turbulence=turb)
 
-        raise UserError("scene bfs is not built yet")
+    def solids(self):
+        hs = self.h_step
+        big = 1e6
+        return [([-big, 1.0], [big, big]), ([-big, -big], [big, 0.0]),
+                ([-big, -big], [0.0, hs])]
+
+    def fluid_region(self):
+        x_in, x_out = self.fluid_boxes()
+        dx = self.spacing()
+        lb = math.ceil(1.2 * 2 * self.params["h_ratio"] * dx / dx) * dx
+        return ([x_in - lb - dx, 0.0], [x_out + lb + dx, 1.0])
+
+    def estimate(self, t_end: float) -> str:
+        dx = self.spacing()
+        h = self.params["h_ratio"] * dx
+        dt = self.params["cfl"] * h / (self.params["cs_factor"] * 1.3)
+        n = len(self.geometry()[0])
+        steps = t_end / dt
+        sec = n * steps / ASSUMED_THROUGHPUT["cpu"]
+        return (f"about {steps:,.0f} steps; estimated {sec / 60:.1f} min on a 2-core CPU "
+                f"(at {ASSUMED_THROUGHPUT['cpu'] / 1e6:.1f} M particle-steps/s)")
+
+    # ------------------------------------------------------------ outputs
+    def mean_grid(self):
+        g = self.geo
+        hs = self.h_step
+        dxg = g["dx"] * self.params["grid_spacing"]
+        nx = int(round((g["x_out"] - g["x_in"]) / dxg))
+        ny = int(round(1.0 / dxg))
+        xs = g["x_in"] + (np.arange(nx) + 0.5) * (g["x_out"] - g["x_in"]) / nx
+        ys = (np.arange(ny) + 0.5) / ny
+        gx, gy = np.meshgrid(xs, ys)
+        mask = (gx >= 0) | (gy >= hs)
+        return xs, ys, mask
+
+    def probe_points(self) -> np.ndarray:
+        hs = self.h_step
+        return np.array([[2 * hs, 0.5 * hs], [4 * hs, 0.5 * hs], [6 * hs, 0.5 * hs],
+                         [8 * hs, 0.5 * hs], [4 * hs, 1.5 * hs]])
+
+    def callbacks(self, sim, out_dir):
+        from ..analysis.averaging import MeanFieldAccumulator
+
+        xs, ys, mask = self.mean_grid()
+        self.mean_field = MeanFieldAccumulator(sim.model, xs, ys, mask, self.probe_points(),
+                                               self.params["batch_span"])
+        self.flux_history = []
+        ob = self.open_boundary
+
+        def record_flux(sim):
+            self.flux_history.append((sim.time, ob.total_in, ob.total_out))
+
+        return [Callback(self.mean_field, TimeInterval(self.params["sample_interval"]),
+                         name="mean_field"),
+                Callback(record_flux, TimeInterval(self.params["sample_interval"]),
+                         name="mass_flux")]
+
+    def metrics(self, sim) -> dict:
+        return {}
+
+    def averaging_start(self, sim) -> float:
+        st = self.params["averaging_start"]
+        if st >= 0:
+            return st
+        from ..analysis.stats import statistically_steady
+
+        mf = self.mean_field
+        if len(mf.probe_t) < 20:
+            return 0.0
+        t = np.asarray(mf.probe_t)
+        u = np.asarray(mf.probe_u)
+        starts = []
+        for k in range(u.shape[1]):
+            res = statistically_steady(t, u[:, k])
+            starts.append(res["start"] if res.get("steady") else 0.5 * t[-1])
+        start = float(max(starts))
+        return min(start, 0.75 * float(t[-1]))
+
+    def finish(self, sim, run_dir) -> dict:
+        """Reattachment, separation points, profiles, streamlines; files into ``run_dir``."""
+        from ..analysis.bfs_report import analyse_mean_field
+
+        t0 = self.averaging_start(sim)
+        out = analyse_mean_field(self, self.mean_field, t0, run_dir)
+        ob = self.open_boundary
+        out["mass_in"] = ob.total_in
+        out["mass_out"] = ob.total_out
+        out["averaging_start"] = t0
+        for e in sim.model.effects:
+            if hasattr(e, "diagnostics"):
+                out.update(e.diagnostics())
+        for cb in sim.callbacks:
+            if cb.name == "watch":
+                out["density_variation"] = cb.func.max_density_variation
+        out["length_unit"] = "step height h (x/h); x = 0 at the step, y = 0 lower wall"
+        return out

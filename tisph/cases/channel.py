@@ -27,9 +27,12 @@ class _Channel(Scene):
         "length": Param(0.6, "periodic channel length / L", min=0.05),
         "terms": Param(200, "terms of the analytic series", "int", min=1),
     }
+    # Morris's viscous form is the more accurate on lattice-like shear flows (test_viscosity)
+    defaults_override = {"viscosity": "morris"}
     t_end_default = 1.0
     reference_velocity = 1.0
     moving_wall_speed = 0.0
+    energy_source = True
 
     def validate(self):
         pass

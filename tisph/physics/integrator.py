@@ -1,13 +1,20 @@
-"""Time integration: kick–drift–kick leapfrog with an adaptive time step.
+"""Time integration: kick–drift–kick leapfrog (velocity Verlet) with the density drifted
+like a position, and an adaptive time step.
 
-Scheme (Monaghan 2005, section 9; the velocity-Verlet form):
-    v^{n+½} = v^n + ½Δt a^n,   ρ^{n+½} = ρ^n + ½Δt (dρ/dt)^n
+Scheme:
+    v^{n+½} = v^n + ½Δt a^n
     x^{n+1} = x^n + Δt v^{n+½}
-    a^{n+1}, (dρ/dt)^{n+1} evaluated at (x^{n+1}, v^{n+½}, ρ^{n+½})
-    v^{n+1} = v^{n+½} + ½Δt a^{n+1},  ρ^{n+1} = ρ^{n+½} + ½Δt (dρ/dt)^{n+1}
-It is symplectic and second order for the conservative (pressure) part, and needs one
-neighbour pass per step — half the cost of a predictor–corrector for the same order, which
-is why it is chosen here.
+    ρ^{n+1} = ρ^n + Δt (dρ/dt)(x^{n+1}, v^{n+½})          (density pass)
+    a^{n+1} = a(x^{n+1}, ρ^{n+1}, v^{n+½})                 (force pass)
+    v^{n+1} = v^{n+½} + ½Δt a^{n+1}
+Positions are second order and symplectic (velocity Verlet). The density is a function of the
+positions, so it is advanced with them, using the half-step velocity; pressure is then
+evaluated at the new density. Kicking the density like the velocity instead (½Δt before and
+after the force evaluation) is, for the acoustic pair (ρ, v), forward Euler in disguise:
+v'_{n+1} = v'_n + Δt A ρ'_n, ρ'_{n+1} = ρ'_n + Δt D v'_n, which amplifies every sound wave by
+√(1 + (ωΔt)²) a step. It blew up the jet of the BFS at CFL 0.25 (measured); this ordering is
+the stable symplectic-Euler pairing of (ρ, v) for ωΔt < 2. The cost is a second, lighter
+neighbour pass (continuity and δ-SPH only).
 
 Time step (Adami et al. 2012 eq. 36–38; Monaghan 1992):
     Δt = min( C_cfl h/(c_s + |v|_max),  C_f √(h/|a|_max),  C_ν h²/(ν + ν_T,max), effect limits )
@@ -19,7 +26,7 @@ import math
 
 import taichi as ti
 
-from ..fields.state import FLUID, INLET
+from ..fields.state import FLUID
 
 
 @ti.data_oriented
@@ -36,11 +43,14 @@ class KickDriftKick:
     def kick(self, dt: float):
         s = self.state
         for i in range(s.n):
-            k = s.kind[i]
-            if k == FLUID:
+            if s.kind[i] == FLUID:
                 s.v[i] += dt * s.acc[i]
-                s.rho[i] += dt * s.drho[i]
-            elif k == INLET:
+
+    @ti.kernel
+    def advance_density(self, dt: float):
+        s = self.state
+        for i in range(s.n):
+            if s.kind[i] == FLUID:
                 s.rho[i] += dt * s.drho[i]
 
     @ti.kernel

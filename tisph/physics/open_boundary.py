@@ -1,0 +1,235 @@
+"""Inflow and outflow buffer zones along one axis, with a constant particle count.
+
+- Inflow buffer [x_in − L, x_in): particles of kind INLET move with the prescribed velocity
+  (their ``inlet_target_velocity`` × a start-up ramp) and hold the reference density ρ0. (An
+  inflow density left to the continuity equation picks up the pressure of acoustic waves
+  that reach the inlet and carries it back into the domain: a feedback loop that made the
+  jet of the BFS blow up at Re = 500.) One that crosses x_in becomes FLUID,
+  and a parked SPARE particle takes its place at x − L with the same target velocity, so the
+  buffer's lattice columns are kept exactly (a conveyor).
+- Outflow buffer [x_out, x_out + L): a FLUID particle that crosses x_out becomes OUTLET; it
+  keeps the velocity it had (with the streamwise component held at least
+  ``min_outflow_speed``, so a particle caught in reversed flow at the exit still leaves).
+  While it still has fluid neighbours its velocity and density follow theirs (Shepard
+  averages: a zero-gradient outflow; ``outlet_density="reference"`` holds ρ0 instead, a
+  p = 0 pressure outlet); deeper in the buffer it keeps the last values, the streamwise speed
+  floored at ``min_outflow_speed`` so nothing stalls there.
+  Past x_out + L it is parked as SPARE.
+- A FLUID particle that drifts back upstream of x_in rejoins the inflow buffer.
+- An optional sponge layer of length ``sponge_length`` ahead of x_out relaxes the fluid's
+  density towards ρ0 and its cross-stream velocity towards 0 at a rate growing as
+  ``sponge_rate`` (x − x_s)²/L². Without it, each row of particles that turns into outflow
+  buffer emits a small pressure pulse (its density and velocity stop evolving freely); the
+  pulses form a short acoustic wave that runs upstream through the jet and grows
+  (measured: BFS at Re = 500 blew up at t ≈ 1.2 without it).
+Fields keep their size; spare exhaustion is reported as an instability with a diagnosis.
+Counters of particles in and out give the mass fluxes. A recycled particle lands at the far
+end of the inflow buffer, more than a kernel support from any fluid: its neighbour-list
+reference point moves with it, so recycling does not force a list rebuild (it joins the
+lists at the next regular rebuild, long before it reaches the fluid).
+"""
+
+import numpy as np
+import taichi as ti
+
+from ..errors import InstabilityError
+from ..fields.state import FLUID, INLET, OUTLET, SPARE
+from .effect import Effect, Pass
+
+
+@ti.data_oriented
+class OpenBoundary(Effect):
+    name = "open_boundary"
+    doc = "inflow/outflow buffer zones with particle recycling"
+
+    def __init__(self, x_in: float, x_out: float, buffer_length: float, rho0: float,
+                 ramp_time: float = 0.0, min_outflow_speed: float = 0.0, axis: int = 0,
+                 park=None, outlet_density: str = "extrapolate", sponge_length: float = 0.0,
+                 sponge_rate: float = 0.0):
+        if not x_out > x_in:
+            raise ValueError("the outlet must lie downstream of the inlet")
+        if buffer_length <= 0:
+            raise ValueError("buffer length must be positive")
+        self.x_in = float(x_in)
+        self.x_out = float(x_out)
+        self.length = float(buffer_length)
+        self.rho0 = float(rho0)
+        self.ramp_time = float(ramp_time)
+        self.min_out = float(min_outflow_speed)
+        self.axis = int(axis)
+        self.park = park
+        if outlet_density not in ("extrapolate", "reference"):
+            raise ValueError("outlet_density must be extrapolate or reference")
+        self.outlet_density = outlet_density
+        self.sponge_length = float(sponge_length)
+        self.sponge_rate = float(sponge_rate)
+        self.time = 0.0
+        self.total_in = 0
+        self.total_out = 0
+
+    def allocate(self, model) -> None:
+        st = model.state
+        self.target = st.add("inlet_target_velocity", (model.dim,), self.name,
+                             "prescribed velocity of inflow-buffer particles")
+        self.spare_list = ti.field(ti.i32, shape=st.n)
+        self.counters = ti.field(ti.i32, shape=5)  # spares, used, in, out, shortage
+
+    def setup(self, model) -> None:
+        self.state = model.state
+        self.nbrs = model.nbrs
+        self.kernel = model.kernel
+        self.eos = model.eos
+        if self.park is None:
+            self.park = list(model.spec.domain.lo)
+
+    @ti.kernel
+    def _outflow(self, dt: float, ramp: float):
+        s = self.state
+        ax = ti.static(self.axis)
+        for c in range(5):
+            self.counters[c] = 0
+        for i in range(s.n):
+            k = s.kind[i]
+            if k == INLET:
+                v = self.target[i] * ramp
+                s.v[i] = v
+                s.x[i] += dt * v
+                s.rho[i] = self.rho0
+            elif k == OUTLET:
+                s.x[i] += dt * s.v[i]
+                if s.x[i][ax] >= self.x_out + self.length:
+                    s.kind[i] = SPARE
+                    s.x[i] = ti.Vector(self.park, dt=float)
+                    self.nbrs.x_ref[i] = s.x[i]
+                    s.v[i] = ti.Vector.zero(float, s.dim)
+                    s.acc[i] = ti.Vector.zero(float, s.dim)
+                    s.rho[i] = self.rho0
+                    s.drho[i] = 0.0
+                    ti.atomic_add(self.counters[3], 1)
+            elif k == FLUID:
+                if s.x[i][ax] >= self.x_out:
+                    s.kind[i] = OUTLET
+                    if ti.static(self.outlet_density == "reference"):
+                        s.rho[i] = self.rho0
+                    s.drho[i] = 0.0
+                    s.acc[i] = ti.Vector.zero(float, s.dim)
+                elif s.x[i][ax] < self.x_in:
+                    s.kind[i] = INLET
+                    self.target[i] = s.v[i]
+
+    @ti.kernel
+    def _collect_spares(self):
+        for i in range(self.state.n):
+            if self.state.kind[i] == SPARE:
+                slot = ti.atomic_add(self.counters[0], 1)
+                self.spare_list[slot] = i
+
+    @ti.kernel
+    def _inflow(self):
+        s = self.state
+        ax = ti.static(self.axis)
+        for i in range(s.n):
+            if s.kind[i] == INLET and s.x[i][ax] >= self.x_in:
+                slot = ti.atomic_add(self.counters[1], 1)
+                if slot < self.counters[0]:
+                    j = self.spare_list[slot]
+                    x = s.x[i]
+                    x[ax] -= self.length
+                    s.x[j] = x
+                    self.nbrs.x_ref[j] = x
+                    s.v[j] = s.v[i]
+                    self.target[j] = self.target[i]
+                    s.rho[j] = s.rho[i]
+                    s.p[j] = s.p[i]
+                    s.m[j] = s.m[i]
+                    s.drho[j] = 0.0
+                    s.acc[j] = ti.Vector.zero(float, s.dim)
+                    s.kind[j] = INLET
+                    s.kind[i] = FLUID
+                    ti.atomic_add(self.counters[2], 1)
+                else:
+                    ti.atomic_add(self.counters[4], 1)
+
+    @ti.kernel
+    def _outflow_velocity(self):
+        s = self.state
+        ax = ti.static(self.axis)
+        for i in range(s.n):
+            if s.kind[i] == OUTLET:
+                sw = 0.0
+                sr = 0.0
+                sv = ti.Vector.zero(float, s.dim)
+                for n in range(self.nbrs.nbr_count[i]):
+                    j = self.nbrs.nbr[i, n]
+                    if s.kind[j] == FLUID:
+                        w = self.kernel.w(self.nbrs.delta(s.x[i], s.x[j]).norm())
+                        sw += w
+                        sv += w * s.v[j]
+                        sr += w * s.rho[j]
+                v = s.v[i]
+                if sw > 0.0:
+                    v = sv / sw
+                    if ti.static(self.outlet_density == "extrapolate"):
+                        s.rho[i] = sr / sw
+                        s.p[i] = self.eos.pressure(s.rho[i])
+                else:
+                    v[ax] = ti.max(v[ax], self.min_out)
+                s.v[i] = v
+
+    @ti.kernel
+    def _sponge(self, dt: float):
+        s = self.state
+        ax = ti.static(self.axis)
+        x0 = self.x_out - self.sponge_length
+        for i in range(s.n):
+            if s.kind[i] == FLUID and s.x[i][ax] > x0:
+                q = (s.x[i][ax] - x0) / self.sponge_length
+                f = 1.0 - ti.exp(-self.sponge_rate * q * q * dt)
+                s.rho[i] += f * (self.rho0 - s.rho[i])
+                v = s.v[i]
+                for a in ti.static(range(s.dim)):
+                    if a != ax:
+                        v[a] -= f * v[a]
+                s.v[i] = v
+
+    def _step(self, model, dt) -> None:
+        self.time += dt
+        ramp = 1.0 if self.ramp_time <= 0 else min(1.0, self.time / self.ramp_time)
+        self._outflow(dt, ramp)
+        self._collect_spares()
+        self._inflow()
+        c = self.counters.to_numpy()
+        self.total_in += int(c[2])
+        self.total_out += int(c[3])
+        if c[4]:
+            raise InstabilityError(
+                f"open boundary: no spare particle left for {int(c[4])} inflow particles "
+                f"(had {int(c[0])}); the domain is accumulating mass — check the outlet or "
+                "raise spare_fraction", {"check": "spare_exhaustion", "count": int(c[4])})
+
+    def passes(self):
+        return [Pass("open_boundaries", "post_drift", self._step,
+                     "move buffers; inlet->fluid (+ refill from spares), fluid->outlet, "
+                     "outlet->spare"),
+                Pass("outflow_velocity", "post_rates", lambda model, dt: self._outflow_velocity(),
+                     "outflow-buffer velocity = Shepard average of fluid neighbours")] + (
+            [Pass("outlet_sponge", "post_step", lambda model, dt: self._sponge(dt),
+                  "relax rho to rho0 and cross-stream velocity to 0 before the outlet")]
+            if self.sponge_length > 0 and self.sponge_rate > 0 else [])
+
+    def state_dict(self) -> dict:
+        return {"time": self.time, "total_in": self.total_in, "total_out": self.total_out}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.time = float(d["time"])
+        self.total_in = int(d["total_in"])
+        self.total_out = int(d["total_out"])
+
+    def describe(self):
+        return {"name": self.name, "doc": self.doc, "x_in": self.x_in, "x_out": self.x_out,
+                "buffer_length": self.length, "ramp_time": self.ramp_time,
+                "min_outflow_speed": self.min_out}
+
+
+def kinds_count(kind: np.ndarray) -> dict:
+    return {int(k): int(c) for k, c in zip(*np.unique(kind, return_counts=True))}

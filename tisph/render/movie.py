@@ -1,0 +1,163 @@
+"""Browser-playable H.264 MP4 written frame by frame, and atomic PNG writing.
+
+The movie is encoded by the ffmpeg binary bundled with ``imageio-ffmpeg`` (it has libx264;
+OpenCV's wheel has no H.264 encoder): raw RGB frames go to ffmpeg's stdin, which writes
+``libx264``, ``-pix_fmt yuv420p`` and ``-movflags +faststart`` (index at the front, so a
+browser starts playing before the whole file arrives). yuv420p needs even frame dimensions:
+odd frames are padded with white. The file is written under a temporary name beside the target
+and renamed on :meth:`MovieWriter.close`; :meth:`MovieWriter.abort` leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..io.atomic import atomic_path, write_bytes
+
+
+def encode_png(rgb: np.ndarray) -> bytes:
+    """PNG bytes of an RGB uint8 image."""
+    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
+    ok, buf = cv2.imencode(".png", rgb[..., ::-1] if rgb.ndim == 3 else rgb)
+    if not ok:  # pragma: no cover - OpenCV failure
+        raise RuntimeError("PNG encoding failed")
+    return buf.tobytes()
+
+
+def write_png(path, rgb: np.ndarray) -> Path:
+    """Write an RGB uint8 image as PNG under a temporary name, then rename it onto ``path``."""
+    path = Path(path)
+    write_bytes(path, encode_png(rgb))
+    return path
+
+
+def pad_even(rgb: np.ndarray, fill: int = 255) -> np.ndarray:
+    """Pad an image at the bottom/right to even width and height."""
+    h, w = rgb.shape[:2]
+    ph, pw = h % 2, w % 2
+    if not (ph or pw):
+        return rgb
+    return np.pad(rgb, ((0, ph), (0, pw), (0, 0)), constant_values=fill)
+
+
+def ffmpeg_exe() -> str:
+    """Path of the ffmpeg binary bundled with imageio-ffmpeg."""
+    import imageio_ffmpeg
+
+    return imageio_ffmpeg.get_ffmpeg_exe()
+
+
+class MovieWriter:
+    """H.264 MP4 writer fed one RGB uint8 frame at a time (all frames the same size).
+
+    ffmpeg starts at the first frame; ``close()`` finishes the file and renames it onto
+    ``path``; ``abort()`` (or an exception inside a ``with`` block) removes the partial file.
+    """
+
+    def __init__(self, path, fps: int = 24, crf: int = 23, preset: str = "veryfast",
+                 threads: int = 1):
+        if fps < 1:
+            raise ValueError("fps must be >= 1")
+        self.path = Path(path)
+        self.fps = int(fps)
+        self.crf = int(crf)
+        self.preset = preset
+        self.threads = int(threads)
+        self.frames = 0
+        self.size: tuple[int, int] | None = None  # (width, height) after padding
+        self._proc = None
+        self._ctx = None
+        self._tmp = None
+        self._log = None
+        self.closed = False
+
+    def _start(self, width: int, height: int) -> None:
+        self._ctx = atomic_path(self.path)
+        self._tmp = self._ctx.__enter__()
+        self._log = tempfile.TemporaryFile()
+        cmd = [ffmpeg_exe(), "-y", "-hide_banner", "-loglevel", "error",
+               "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{width}x{height}",
+               "-r", str(self.fps), "-i", "-", "-an", "-c:v", "libx264",
+               "-preset", self.preset, "-crf", str(self.crf), "-pix_fmt", "yuv420p",
+               "-threads", str(self.threads), "-movflags", "+faststart", "-f", "mp4",
+               str(self._tmp)]
+        self._proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                      stderr=self._log)
+        self.size = (width, height)
+
+    def _error(self) -> str:
+        if self._log is None:
+            return ""
+        self._log.seek(0)
+        return self._log.read().decode(errors="replace").strip()[-2000:]
+
+    def write(self, rgb: np.ndarray) -> None:
+        """Append one frame (H, W, 3) uint8 RGB."""
+        if self.closed:
+            raise ValueError("the movie is closed")
+        rgb = pad_even(np.asarray(rgb, dtype=np.uint8))
+        if rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise ValueError(f"frames must be (H, W, 3) RGB, got {rgb.shape}")
+        h, w = rgb.shape[:2]
+        if self._proc is None:
+            self._start(w, h)
+        elif (w, h) != self.size:
+            raise ValueError(f"frame size {w}x{h} differs from the movie's "
+                             f"{self.size[0]}x{self.size[1]}")
+        try:
+            self._proc.stdin.write(np.ascontiguousarray(rgb).tobytes())
+        except (BrokenPipeError, OSError) as exc:
+            err = self._error()
+            self.abort()
+            raise RuntimeError(f"ffmpeg stopped while writing {self.path}: {err or exc}") \
+                from None
+        self.frames += 1
+
+    def close(self) -> Path | None:
+        """Finish encoding and rename the movie onto ``path`` (None when no frame came)."""
+        if self.closed:
+            return self.path if self.path.exists() else None
+        self.closed = True
+        if self._proc is None:
+            return None
+        self._proc.stdin.close()
+        rc = self._proc.wait()
+        err = self._error()
+        self._log.close()
+        if rc != 0:
+            self._ctx.__exit__(RuntimeError, None, None)
+            raise RuntimeError(f"ffmpeg failed (exit {rc}) writing {self.path}: {err}")
+        self._ctx.__exit__(None, None, None)
+        return self.path
+
+    def abort(self) -> None:
+        """Stop ffmpeg and remove the partial file."""
+        if self.closed:
+            return
+        self.closed = True
+        if self._proc is not None:
+            try:
+                self._proc.stdin.close()
+            except OSError:
+                pass
+            self._proc.kill()
+            self._proc.wait()
+            self._log.close()
+            try:
+                self._ctx.__exit__(RuntimeError, None, None)
+            except RuntimeError:
+                pass
+
+    def __enter__(self) -> MovieWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
