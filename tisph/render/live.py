@@ -20,6 +20,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import UserError
 from ..io.atomic import write_json
 from ..simulation import Callback, TimeInterval
 from . import quantities
@@ -209,8 +210,18 @@ class LiveRenderer:
 
 def render_callbacks(sim, scene, run_dir, opts, t_end: float) -> list[Callback]:
     """The movie, PNG and panel callbacks of a run (see the module docstring). Raises
-    UserError when ``opts.render_field`` is unknown or this run lacks its data."""
-    live = LiveRenderer(sim, scene, run_dir, opts, t_end)
+    UserError when ``opts.render_field`` is unknown or this run lacks its data; any other
+    failure to set up (or a 3D run) gives no callbacks and a note on stderr."""
+    if getattr(sim.model, "dim", 2) != 2:
+        print("tisph: no pictures: the renderer draws 2D runs only", file=sys.stderr)
+        return []
+    try:
+        live = LiveRenderer(sim, scene, run_dir, opts, t_end)
+    except UserError:
+        raise
+    except Exception as exc:  # rendering must never stop a run
+        print(f"tisph: rendering switched off ({exc})", file=sys.stderr)
+        return []
     cbs = [Callback(live.png_frame, TimeInterval(live.png_every), name="render_png",
                     finalize=live.finish_pngs, at_start=True),
            Callback(live.panel_tile, TimeInterval(live.panel_every), name="render_panel",
