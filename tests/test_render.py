@@ -220,6 +220,18 @@ def test_colormap_limits_and_background():
     assert np.array_equal(rgb[0, 5], t[128])
 
 
+def test_colour_bar_ticks_are_round_and_span_the_limits():
+    from tisph.render.frame import colour_bar, format_tick, nice_ticks
+
+    assert nice_ticks(0.0, 1.5) == [0.0, 0.5, 1.0, 1.5]
+    assert nice_ticks(-10.0, 10.0) == [-10.0, -5.0, 0.0, 5.0, 10.0]
+    assert nice_ticks(-0.5, 4.5) == [0.0, 1.0, 2.0, 3.0, 4.0]  # the kinds
+    assert [format_tick(t) for t in nice_ticks(-0.02, 0.02)] == ["-0.02", "-0.01", "0",
+                                                                  "0.01", "0.02"]
+    bar = colour_bar(500, "viridis", 0.0, 1.5, "speed |u|/U")
+    assert bar.shape == (52, 500, 3) and bar.dtype == np.uint8
+
+
 def test_quantities_scales_and_eddy_viscosity():
     from tisph.render import quantities
     from tisph.render.context import SceneInfo

@@ -39,8 +39,8 @@ def text_width(s: str, scale: float = 0.5, thickness: int = 1) -> int:
 
 
 def format_tick(v: float) -> str:
-    """Tick label: up to 3 significant digits, no '-0'."""
-    s = f"{v:.3g}"
+    """Tick label: up to 4 significant digits, no '-0'."""
+    s = f"{v:.4g}"
     return "0" if s in ("-0", "0") else s
 
 
@@ -49,10 +49,34 @@ def format_time(t: float) -> str:
     return f"t = {t:.2f}"
 
 
+def nice_ticks(vmin: float, vmax: float, target: int = 5) -> list[float]:
+    """Tick values inside [vmin, vmax] at a round step (1, 2, 2.5 or 5 times a power of ten):
+    the step whose tick count is nearest ``target``, ticks on both ends counting as 1.5
+    ticks nearer."""
+    span = vmax - vmin
+    if not span > 0:
+        return [vmin]
+    mag = 10.0 ** np.floor(np.log10(span / max(target - 1, 1)))
+    best, best_score = [vmin, vmax], None
+    for p in (0.1, 1.0, 10.0):
+        for m in (1.0, 2.0, 2.5, 5.0):
+            step = m * mag * p
+            k0 = int(np.ceil(vmin / step - 1e-9))
+            k1 = int(np.floor(vmax / step + 1e-9))
+            if k1 - k0 + 1 < 2 or k1 - k0 + 1 > 2 * target + 1:
+                continue
+            ends = abs(k0 * step - vmin) < 1e-9 * span and abs(k1 * step - vmax) < 1e-9 * span
+            score = abs(k1 - k0 + 1 - target) - (1.5 if ends else 0.0)
+            if best_score is None or score < best_score:
+                best = [float(k * step) for k in range(k0, k1 + 1)]
+                best_score = score
+    return best
+
+
 def colour_bar(width: int, cmap: str, vmin: float, vmax: float, label: str,
                ticks: int = 5) -> np.ndarray:
-    """A (BAR_H, width, 3) strip: a horizontal colour bar from vmin to vmax, tick marks with
-    their values below it and the label to its right (or below when there is no room)."""
+    """A (BAR_H, width, 3) strip: a horizontal colour bar from vmin to vmax, about ``ticks``
+    round tick values below it and the label to its right (or below when there is no room)."""
     strip = np.full((BAR_H, width, 3), 255, np.uint8)
     table = colormaps.get(cmap)
     lw = text_width(label)
@@ -64,11 +88,11 @@ def colour_bar(width: int, cmap: str, vmin: float, vmax: float, label: str,
     idx = np.rint(np.linspace(0, len(table) - 1, bw)).astype(int)
     strip[y0:y0 + bh, x0:x0 + bw] = table[idx][None, :, :]
     cv2.rectangle(strip, (x0 - 1, y0 - 1), (x0 + bw, y0 + bh), TEXT, 1)
-    for k in range(ticks):
-        f = k / (ticks - 1)
+    for v in nice_ticks(vmin, vmax, ticks):
+        f = (v - vmin) / (vmax - vmin)
         xt = x0 + int(round(f * (bw - 1)))
         cv2.line(strip, (xt, y0 + bh), (xt, y0 + bh + 4), TEXT, 1)
-        s = format_tick(vmin + f * (vmax - vmin))
+        s = format_tick(v)
         tw = text_width(s, 0.4)
         xs = min(max(xt - tw // 2, 0), width - tw)
         _text(strip, s, (xs, y0 + bh + 18), 0.4)
