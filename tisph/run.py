@@ -112,6 +112,7 @@ def scene_metadata(scene, model, t_end: float, opts: RunOptions) -> dict:
         "rho0": model.eos.rho0, "c0": model.eos.c0,
         "fields": [s["name"] for s in model.state.describe()],
         "created": _dt.datetime.now().isoformat(timespec="seconds"),
+        "options": {k: v for k, v in opts.__dict__.items() if k not in ("sets",)},
     }
 
 
@@ -183,9 +184,11 @@ def run_scene(name: str, opts: RunOptions, explain_only: bool = False, out_strea
     if explain_only:
         return explain(scene, model, t_end), None
     run_dir.mkdir(parents=True, exist_ok=True)
-    if opts.force:
-        for stale in ("summary.json", "checkpoint.h5"):
-            (run_dir / stale).unlink(missing_ok=True)
+    if opts.force and (run_dir / "scene.json").exists():
+        import shutil
+
+        for child in run_dir.iterdir():  # an earlier tisph run: clear it, nothing stale stays
+            shutil.rmtree(child) if child.is_dir() else child.unlink()
     write_json(run_dir / "scene.json", scene_metadata(scene, model, t_end, opts))
     sim = Simulation(model, t_end, max_steps=opts.max_steps)
     attach_outputs(sim, scene, run_dir, opts, t_end)
@@ -213,16 +216,16 @@ def execute(scene, sim, opts: RunOptions, run_dir: Path):
         extra = scene.finish(sim, run_dir)
         if extra:
             metrics.update(extra)
+    s = summary(scene, sim, opts, metrics, complete=sim.completed)
+    s["total_seconds"] = time.perf_counter() - t0
     if opts.render:
         try:
             from .render.report import write_report
-        except ImportError:  # pragma: no cover
+        except ImportError:  # pragma: no cover - render package absent
             write_report = None
-    s = summary(scene, sim, opts, metrics, complete=sim.completed)
-    s["total_seconds"] = time.perf_counter() - t0
-    write_json(run_dir / "summary.json", s)
-    if opts.render and write_report is not None:
-        write_report(run_dir)
+        if write_report is not None:
+            write_report(run_dir, s)
+    write_json(run_dir / "summary.json", s)  # last: its presence means the run is complete
     return s, run_dir
 
 

@@ -84,7 +84,10 @@ class BackwardFacingStep(Scene):
         "grid_spacing": Param(1.0, "mean-field grid spacing in particle spacings", min=0.25,
                               max=10.0),
     }
-    defaults_override = {"density_band": 0.05}
+    # a background pressure of rho0 c_s^2/100 (twice the jet's dynamic pressure) keeps the
+    # pressure positive in vortex cores: without it, voids opened in the shear layer (seen at
+    # t ~ 8 at the default resolution)
+    defaults_override = {"density_band": 0.05, "background_pressure": 0.01}
     metrics_doc = {
         "reattachment_length": "mean reattachment length x_R/h (mean u = 0 on the lower wall)",
         "reattachment_interval": "95 % confidence half-width from batch means (x/h)",
@@ -367,8 +370,11 @@ class BackwardFacingStep(Scene):
         u = np.asarray(mf.probe_u)
         starts = []
         for k in range(u.shape[1]):
-            res = statistically_steady(t, u[:, k])
-            starts.append(res["start"] if res.get("steady") else 0.5 * t[-1])
+            try:
+                res = statistically_steady(t, u[:, k])
+            except ValueError:  # too short a record to judge: average the second half
+                res = {}
+            starts.append(res["t_start"] if res.get("steady") else 0.5 * t[-1])
         start = float(max(starts))
         return min(start, 0.75 * float(t[-1]))
 

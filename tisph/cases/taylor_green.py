@@ -21,6 +21,9 @@ import numpy as np
 
 from ..fields.state import FLUID
 from ..params import Param
+from ..physics.continuity import ContinuityEquation
+from ..physics.density_diffusion import DensityDiffusion
+from ..physics.transport_velocity import SummationDensityEOS, TransportVelocity
 from ..simulation import Callback, IterationInterval
 from .base import Scene, as_domain, lattice, particle_arrays
 
@@ -35,6 +38,14 @@ class TaylorGreen(Scene):
         "perturbation": Param(0.0, "random start displacement, fraction of dx", min=0.0,
                               max=0.5),
         "energy_every": Param(10, "kinetic-energy sampling interval in steps", "int", min=1),
+        "transport_velocity": Param(False, "transport-velocity formulation (Adami 2013)",
+                                    "onoff"),
+        "transport_pressure": Param(1.0, "background pressure of the transport velocity, in "
+                                    "units of rho0 c_s^2", min=0.0, max=10.0),
+        "transport_stress": Param(True, "extra stress A = rho v (v~ - v) of the transport "
+                                  "velocity", "onoff"),
+        "density": Param("continuity", "density: continuity equation or summation",
+                         "choice", ("continuity", "summation")),
     }
     defaults_override = {"background_pressure": 0.05, "shifting": True,
                          "density_diffusion": False}
@@ -59,17 +70,32 @@ class TaylorGreen(Scene):
         n = p["resolution"]
         dx, h = self.spacing_and_h(1.0, n)
         x = lattice([0.0, 0.0], [1.0, 1.0], dx)
+        summation = p["density"] == "summation"
+        eos = self.make_eos(self.reference_velocity)
+        if summation:
+            eos = SummationDensityEOS(eos.rho0, eos.c0, eos.gamma, eos.p_background)
+            # encode the initial pressure in the positions: x -> x + xi with
+            # div xi = -(rho(p) - rho0)/rho0 ~ (cos 4 pi x + cos 4 pi y)/(4 c^2)
+            x = (x + np.sin(4 * np.pi * x) / (16 * np.pi * eos.c0 ** 2)) % 1.0
         if p["perturbation"] > 0:
             rng = np.random.default_rng(p["seed"])
             x = (x + rng.uniform(-1, 1, x.shape) * p["perturbation"] * dx) % 1.0
         vel, pres = self.exact(x, 0.0)
-        eos = self.make_eos(self.reference_velocity)
         parts = particle_arrays(x, np.full(len(x), FLUID), eos.rho0, dx, vel)
-        base = (pres - 0.0) / eos.b + 1.0
-        parts["rho"] = eos.rho0 * base ** (1.0 / eos.gamma)
-        parts["m"] = parts["rho"] * dx ** 2
+        if not summation:
+            base = (pres - 0.0) / eos.b + 1.0
+            parts["rho"] = eos.rho0 * base ** (1.0 / eos.gamma)
+            parts["m"] = parts["rho"] * dx ** 2
         nu = 1.0 / p["re"]
-        effects = self.fluid_effects(nu, None)
+        extra = []
+        if p["transport_velocity"]:
+            extra.append(TransportVelocity(p["transport_pressure"] * eos.rho0 * eos.c0 ** 2,
+                                           stress=p["transport_stress"],
+                                           ale_density=not summation))
+        effects = self.fluid_effects(nu, None, extra=extra)
+        if summation:
+            effects = [e for e in effects
+                       if not isinstance(e, (ContinuityEquation, DensityDiffusion))]
         return self.spec(dx, h, as_domain([0, 0], [1, 1], [True, True]), parts, eos, effects)
 
     def callbacks(self, sim, out_dir):

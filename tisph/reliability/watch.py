@@ -2,7 +2,8 @@
 diagnosis (which check, which particle, where, its neighbours' values, the dt criteria).
 
 Checks: any NaN/Inf in x, v, ρ, p; |ρ/ρ0 − 1| above the scene's ``density_band``; a fluid
-particle inside a solid box or outside the scene's fluid region; Δt below 1e-3 of its first
+particle more than half a spacing inside a solid box (past the first row of wall particles)
+or outside the scene's fluid region; Δt below 1e-3 of its first
 value; kinetic energy above ``energy_growth`` × its running maximum for a scene without an
 energy source... (scenes with a source set ``energy_source = True``)."""
 
@@ -22,7 +23,9 @@ NCHECKS = len(CHECKS)
 
 @ti.data_oriented
 class _Reductions:
-    def __init__(self, model, solids, region):
+    def __init__(self, model, solids, region, margin: float = 0.0):
+        """``margin``: how far inside a solid box (or outside the region) a particle must be
+        to count; half a particle spacing puts the line on the first wall-particle row."""
         self.state = model.state
         self.rho0 = model.eos.rho0
         nb = max(1, len(solids))
@@ -31,12 +34,12 @@ class _Reductions:
         self.solid_lo = ti.Vector.field(dim, ti.f64, shape=nb)
         self.solid_hi = ti.Vector.field(dim, ti.f64, shape=nb)
         for k, (lo, hi) in enumerate(solids):
-            self.solid_lo[k] = [float(c) for c in lo]
-            self.solid_hi[k] = [float(c) for c in hi]
+            self.solid_lo[k] = [float(c) + margin for c in lo]
+            self.solid_hi[k] = [float(c) - margin for c in hi]
         self.has_region = region is not None
         lo, hi = region if region is not None else ([-1e30] * dim, [1e30] * dim)
-        self.region_lo = [float(c) for c in lo]
-        self.region_hi = [float(c) for c in hi]
+        self.region_lo = [float(c) - margin for c in lo]
+        self.region_hi = [float(c) + margin for c in hi]
         self.count = ti.field(ti.i32, shape=len(CHECKS))
         self.first = ti.field(ti.i32, shape=len(CHECKS))
         self.max_dev = ti.field(ti.f64, shape=())
@@ -110,7 +113,7 @@ class InstabilityWatch:
         self.model = model
         self.scene = scene
         self.run_dir = Path(run_dir) if run_dir is not None else None
-        self.red = _Reductions(model, scene.solids(), scene.fluid_region())
+        self.red = _Reductions(model, scene.solids(), scene.fluid_region(), 0.5 * model.dx)
         self.band = float(scene.params.get("density_band", 0.05))
         self.energy_source = getattr(scene, "energy_source", True)
         self.energy_growth = energy_growth

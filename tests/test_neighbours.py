@@ -1,0 +1,92 @@
+"""Cell grid + Verlet list against a brute-force O(N²) search."""
+
+import numpy as np
+import pytest
+
+from tisph.fields.neighbours import NeighbourSearch
+from tisph.fields.state import FLUID, SPARE, ParticleState
+
+
+def brute_pairs(x, radius, box=None, periodic=None):
+    d = x[:, None, :] - x[None, :, :]
+    if box is not None:
+        for a, p in enumerate(periodic):
+            if p:
+                d[..., a] -= box[a] * np.round(d[..., a] / box[a])
+    r = np.linalg.norm(d, axis=-1)
+    np.fill_diagonal(r, np.inf)
+    return r
+
+
+def listed_pairs(ns):
+    cnt = ns.nbr_count.to_numpy()
+    nb = ns.nbr.to_numpy()
+    return {(i, int(nb[i, k])) for i in range(len(cnt)) for k in range(cnt[i])}
+
+
+def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True):
+    st = ParticleState(len(x), dim)
+    st.from_numpy({"x": x, "kind": np.full(len(x), FLUID) if kinds is None else kinds,
+                   "pid": np.arange(len(x))})
+    ns = NeighbourSearch(st, lo, hi, periodic, support, dx=support / 2.6, reorder=reorder,
+                         max_neighbours=400)
+    ns.build()
+    return st, ns
+
+
+@pytest.mark.parametrize("dim,periodic,reorder", [(2, (False, False), True),
+                                                  (2, (True, True), True),
+                                                  (2, (True, False), False),
+                                                  (3, (False, False, False), True),
+                                                  (3, (True, False, True), True)])
+def test_list_equals_brute_force(dim, periodic, reorder):
+    rng = np.random.default_rng(dim * 7 + sum(periodic))
+    n = 900 if dim == 2 else 1200
+    box = np.array([1.0, 0.8, 0.6][:dim])
+    x = rng.uniform(0, 1, (n, dim)) * box
+    support = 0.1
+    st, ns = make(x, dim, [0.0] * dim, list(box), list(periodic), support, reorder=reorder)
+    xs = st.x.to_numpy().astype(float)  # reordered by cell
+    r = brute_pairs(xs, ns.radius, box, periodic)
+    got = listed_pairs(ns)
+    want = {(i, j) for i, j in zip(*np.nonzero(r < ns.radius * (1 - 1e-5)))}
+    assert want <= got, f"{len(want - got)} pairs within the list radius are missing"
+    assert all(r[i, j] < ns.radius * (1 + 1e-5) for i, j in got)
+    # and the permutation kept every particle exactly once
+    assert sorted(st.pid.to_numpy().tolist()) == list(range(n))
+    if reorder:
+        cells = ns.particle_cell.to_numpy()
+        assert np.all(np.diff(cells) >= 0), "state not sorted by cell after reorder"
+
+
+def test_spare_particles_are_excluded():
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0, 1, (400, 2))
+    kinds = np.full(400, FLUID)
+    kinds[::5] = SPARE
+    st, ns = make(x, 2, [0, 0], [1, 1], [False, False], 0.1, kinds)
+    k = st.kind.to_numpy()
+    cnt = ns.nbr_count.to_numpy()
+    nb = ns.nbr.to_numpy()
+    assert np.all(cnt[k == SPARE] == 0)
+    listed = {int(nb[i, j]) for i in range(400) for j in range(cnt[i])}
+    assert not any(k[j] == SPARE for j in listed)
+    assert np.sum(cnt) > 0
+
+
+def test_rebuild_only_when_stale():
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0.2, 0.8, (300, 2))
+    st, ns = make(x, 2, [0, 0], [1, 1], [False, False], 0.1)
+    b0 = ns.builds
+    xs = st.x.to_numpy()
+    st.x.from_numpy((xs + 0.2 * ns.skin).astype(np.float32))  # 0.2 skin < half skin
+    assert ns.update() is False and ns.builds == b0
+    st.x.from_numpy((xs + 0.6 * ns.skin).astype(np.float32))
+    assert ns.update() is True and ns.builds == b0 + 1
+
+
+def test_short_periodic_axis_refused():
+    st = ParticleState(10, 2)
+    with pytest.raises(ValueError, match="periodic axis"):
+        NeighbourSearch(st, [0, 0], [0.2, 1], [True, False], 0.1, dx=0.04)

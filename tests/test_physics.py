@@ -1,0 +1,209 @@
+"""Unit tests of the physics passes against hand-computed or analytic values."""
+
+import math
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from tisph.cases.base import lattice
+from tisph.fields.state import FLUID, WALL
+from tisph.model import Domain, Model, ModelSpec
+from tisph.physics.continuity import ContinuityEquation
+from tisph.physics.density_diffusion import DensityDiffusion
+from tisph.physics.eos import TaitEOS
+from tisph.physics.kernel import WendlandC2
+from tisph.physics.momentum import ClearyViscosity, PressureGradient, lattice_viscosity_factor
+from tisph.physics.turbulence import SmagorinskyViscosity
+from tisph.physics.wall_function import (WallFunction, friction_velocity,
+                                         wall_kernel_moment)
+
+
+def lattice_model(n=30, effects=(), periodic=(False, False), v=None, rho=None, extra=None,
+                  turbulence=None, eos=None):
+    dx = 1.0 / n
+    x = lattice([0, 0], [1, 1], dx)
+    N = len(x)
+    eos = eos or TaitEOS(1.0, 10.0)
+    parts = {"x": x, "v": np.zeros((N, 2)) if v is None else v(x),
+             "rho": np.ones(N) if rho is None else rho(x), "m": np.full(N, dx * dx),
+             "kind": np.full(N, FLUID, dtype=np.int32), "p": np.zeros(N)}
+    parts.update(extra or {})
+    if parts["m"] is None:  # consistent masses m = ρ dx²
+        parts["m"] = parts["rho"] * dx * dx
+    spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx, domain=Domain([0, 0], [1, 1], list(periodic)),
+                     particles=parts, eos=eos, effects=list(effects), turbulence=turbulence)
+    m = Model(spec)
+    m.prime()
+    return m
+
+
+def gradient_lattice_factor(ratio=1.3):
+    """λ_g = −Σ_b V_b y_b² F(r_b) on the unit lattice: the SPH gradient of a linear field
+    on a square lattice is λ_g times the exact one (λ_g → 1 in the continuum limit)."""
+    k = WendlandC2(2, ratio)
+    g = np.arange(-4, 5, dtype=float)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    r = np.hypot(X, Y).ravel()
+    y = Y.ravel()
+    keep = r > 0
+    r, y = r[keep], y[keep]
+    q = r / k.h
+    dwdr = -5.0 * k.sigma * q * np.maximum(0, 1 - q / 2) ** 3 / k.h
+    return float(-np.sum(dwdr / r * y * y))
+
+
+LAMBDA_G = None
+
+
+def lam_g():
+    global LAMBDA_G
+    if LAMBDA_G is None:
+        LAMBDA_G = gradient_lattice_factor()
+    return LAMBDA_G
+
+
+def test_gradient_lattice_factor_is_close_to_one():
+    assert 0.95 < lam_g() < 1.0
+
+
+def interior(m, margin=3.0):
+    x = m.state.x.to_numpy()
+    d = margin * m.kernel.support
+    return x, (x[:, 0] > d) & (x[:, 0] < 1 - d) & (x[:, 1] > d) & (x[:, 1] < 1 - d)
+
+
+def test_viscosity_lattice_factor_reproduces_clearys_xi():
+    """ξ = 4/λ with the lattice factor λ gives Cleary's empirical 4.963 (2D) within 1 %."""
+    k = WendlandC2(2, 1.3)
+    lam = lattice_viscosity_factor(k, 1.0, "cleary")
+    assert abs(4.0 / lam - 4.963) / 4.963 < 0.01
+    lam_m = lattice_viscosity_factor(k, 1.0, "morris")
+    assert 0.95 < lam_m < 0.99
+    # continuum limit: at h = 4 dx the lattice sum is within 1 % of the integral
+    assert abs(lattice_viscosity_factor(WendlandC2(2, 4.0), 1.0, "cleary") - 1.0) < 0.01
+
+
+def test_pressure_gradient_of_linear_field():
+    """−Σ m (P_a/ρ_a² + P_b/ρ_b²) ∇W = −λ_g ∇p/ρ for p = p0 + g x (interior, 0.5 %)."""
+    eos = TaitEOS(1.0, 10.0)
+    g = 0.5
+
+    def rho(x):
+        p = 1.0 + g * x[:, 0]
+        return (p / eos.b + 1.0) ** (1.0 / 7.0)
+
+    m = lattice_model(40, [ContinuityEquation(), PressureGradient()], rho=rho, eos=eos,
+                      extra={"m": None})
+    x, sel = interior(m)
+    a = m.state.acc.to_numpy()[sel]
+    r = m.state.rho.to_numpy()[sel]
+    assert np.max(np.abs(a[:, 0] + lam_g() * g / r)) < 0.005 * g
+    assert np.max(np.abs(a[:, 1])) < 0.01 * g
+
+
+def test_continuity_uniform_and_linear_velocity():
+    m = lattice_model(30, [ContinuityEquation()], v=lambda x: np.tile([0.7, -0.2], (len(x), 1)))
+    _, sel = interior(m, 0.0)
+    assert np.max(np.abs(m.state.drho.to_numpy())) < 1e-5  # Galilean: uniform flow
+    eps = 0.3
+    m = lattice_model(30, [ContinuityEquation()],
+                      v=lambda x: np.stack([eps * x[:, 0], np.zeros(len(x))], 1))
+    _, sel = interior(m)
+    d = m.state.drho.to_numpy()[sel]
+    assert np.max(np.abs(d + lam_g() * eps)) < 0.002 * eps  # dρ/dt = −ρ ∇·v
+
+
+def test_momentum_conserved_in_periodic_box():
+    """Pressure + viscosity + δ-SPH are pairwise antisymmetric: total momentum stays
+    constant to round-off (f32) over 200 steps of a disordered, moving box."""
+    rng = np.random.default_rng(11)
+
+    def vel(x):
+        return rng.normal(0, 0.3, x.shape)
+
+    eff = [ContinuityEquation(), DensityDiffusion(0.1), PressureGradient(),
+           ClearyViscosity(0.01)]
+    m = lattice_model(32, eff, periodic=(True, True), v=vel,
+                      rho=lambda x: 1.0 + 0.005 * rng.standard_normal(len(x)))
+    mass = m.state.m.to_numpy()
+    p0 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
+    scale = np.sum(mass * np.linalg.norm(m.state.v.to_numpy(), axis=1))
+    for _ in range(200):
+        m.step(m.dt)
+        m.next_dt()
+    p1 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
+    assert np.max(np.abs(p1 - p0)) < 2e-5 * scale
+    assert np.max(np.abs(m.state.v.to_numpy())) > 0.02  # it did move
+
+
+def test_smagorinsky_viscosity_of_linear_shear():
+    """u = γ y: |S| = √(2 S:S) = γ, so ν_T = (C_S h)² γ (paper eq. 7), interior, times the
+    lattice gradient factor λ_g (0.2 %)."""
+    gamma = 2.0
+    sps = SmagorinskyViscosity(0.2)
+    m = lattice_model(30, [ContinuityEquation()], turbulence=sps,
+                      v=lambda x: np.stack([gamma * x[:, 1], np.zeros(len(x))], 1))
+    _, sel = interior(m)
+    nut = m.state.eddy_viscosity.to_numpy()[sel]
+    want = (0.2 * m.h) ** 2 * gamma * lam_g()
+    assert np.max(np.abs(nut - want)) < 0.002 * want
+
+
+@ti.kernel
+def _solve(wf: ti.template(), u: ti.types.ndarray(), y: ti.types.ndarray(),
+           out: ti.types.ndarray()):
+    for i in range(u.shape[0]):
+        out[i] = wf.solve(u[i], y[i], 0.0)
+
+
+@pytest.mark.parametrize("y_plus", [2.0, 8.0, 11.0, 15.0, 30.0, 60.0, 99.0])
+def test_wall_function_friction_velocity(y_plus):
+    """Given V_* and y, eq. 8/9 give ū; solving back recovers V_* (Taichi and host)."""
+    nu = 1.0 / 132000
+    ustar = 0.04
+    y = y_plus * nu / ustar
+    u_plus = y_plus if y_plus < 11.6 else 2.54 * math.log(y_plus) + 5.56
+    u = u_plus * ustar
+    assert abs(friction_velocity(u, y, nu) - ustar) < 1e-6 * ustar
+    wf = WallFunction(nu, 1.0, 3, iterations=30)
+    out = np.zeros(1, dtype=np.float32)
+    _solve(wf, np.array([u], np.float32), np.array([y], np.float32), out)
+    assert abs(out[0] - ustar) < 2e-3 * ustar
+
+
+def test_wall_function_force_integrates_to_shear_stress():
+    """Σ over fluid of m_a a_a from the wall-function term = τ_w × wall length."""
+    n = 30
+    dx = 1.0 / n
+    nl = 3
+    fluid = lattice([0, 0], [1, 1], dx)
+    wall = lattice([0, -nl * dx], [1, 0], dx)
+    x = np.concatenate([fluid, wall])
+    N = len(x)
+    kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
+    v = np.zeros((N, 2))
+    v[: len(fluid), 0] = 1.0
+    normal = np.zeros((N, 2))
+    normal[len(fluid):, 1] = 1.0
+    depth = np.zeros(N)
+    depth[len(fluid):] = -x[len(fluid):, 1]
+    nu = 1e-4
+    wf = WallFunction(nu, 1.0, nl, iterations=50)
+    parts = {"x": x, "v": v, "rho": np.ones(N), "m": np.full(N, dx * dx), "p": np.zeros(N),
+             "kind": kind.astype(np.int32), "wall_normal": normal, "wall_depth": depth}
+    spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx,
+                     domain=Domain([0, -nl * dx], [1, 1], [True, False]), particles=parts,
+                     eos=TaitEOS(1.0, 10.0), effects=[wf])
+    m = Model(spec)
+    m.prime()
+    k = m.state.kind.to_numpy()
+    xs = m.state.x.to_numpy()
+    tau = m.state.wall_shear_stress.to_numpy()
+    first = (k == WALL) & (xs[:, 1] > -dx)
+    tau_w = float(np.mean(tau[first]))
+    want = friction_velocity(1.0, 0.5 * dx, nu) ** 2
+    assert abs(tau_w - want) < 0.02 * want
+    force = np.sum((m.state.m.to_numpy() * m.state.acc.to_numpy()[:, 0])[k == FLUID])
+    assert abs(force + tau_w * 1.0) < 0.02 * tau_w
+    assert wall_kernel_moment(m.kernel, dx, nl) > 0

@@ -1,0 +1,77 @@
+"""``python -m tisph resume RUN_DIR``: continue a killed run from its last checkpoint.
+
+The scene is rebuilt from ``scene.json`` (name, parameters, options), the checkpoint is
+loaded (particle state, neighbour list, integrator rates, Δt, time-averaging accumulators,
+probes, open-boundary counters, schedules) and the run continues to t_end with the same
+callbacks. A checkpoint from another tisph version, or parameters that differ from the
+checkpoint's, are refused unless ``--force``.
+"""
+
+import dataclasses
+from pathlib import Path
+
+from .. import __version__, backend
+from ..errors import UserError
+from .checkpoint import CHECKPOINT, read_checkpoint, restore
+
+
+def resume_run(run_dir, force: bool = False, arch: str | None = None,
+               threads: int | None = None, progress: bool = True, t_end: float | None = None):
+    from ..cases import get_scene
+    from ..run import RunOptions, attach_outputs, build_model, execute, load_json
+    from ..simulation import Simulation
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise UserError(f"run folder {run_dir} does not exist")
+    meta = load_json(run_dir / "scene.json")
+    ck = read_checkpoint(run_dir / CHECKPOINT)
+    attrs = ck["attrs"]
+    if attrs.get("version") != __version__ and not force:
+        raise UserError(f"checkpoint was written by tisph {attrs.get('version')}, this is "
+                        f"{__version__}; add --force to resume anyway")
+    if attrs.get("scene") != meta["scene"]:
+        raise UserError(f"checkpoint is of scene {attrs.get('scene')}, scene.json says "
+                        f"{meta['scene']}: the folder is inconsistent")
+    if _norm(attrs["params"]) != _norm(meta["params"]) and not force:
+        diff = sorted(k for k in meta["params"]
+                      if _norm(meta["params"].get(k)) != _norm(attrs["params"].get(k)))
+        raise UserError(f"scene parameters changed since the checkpoint ({', '.join(diff)}); "
+                        "add --force to resume with the new ones")
+    fields = {f.name for f in dataclasses.fields(RunOptions)}
+    saved = {k: v for k, v in meta.get("options", {}).items() if k in fields}
+    opts = RunOptions(**saved)
+    opts.out = str(run_dir)
+    opts.force = True
+    opts.progress = progress
+    if arch is not None:
+        opts.arch = arch
+    if threads is not None:
+        opts.threads = threads
+    opts.precision = attrs.get("precision", opts.precision)
+    scene = get_scene(meta["scene"])(meta["params"])
+    t_final = float(meta["t_end"]) if t_end is None else float(t_end)
+    if t_final < float(attrs["time"]):
+        raise UserError(f"--t-end {t_final} is before the checkpoint time {attrs['time']:.4g}")
+    if hasattr(scene, "check_t_end"):
+        scene.check_t_end(t_final)
+    backend.init(opts.arch, opts.precision, opts.threads)
+    model = build_model(scene)
+    if model.state.n != len(ck["state"]["x"]):
+        raise UserError(f"checkpoint holds {len(ck['state']['x'])} particles, the scene builds "
+                        f"{model.state.n}; it belongs to another set-up (use a new run)")
+    (run_dir / "summary.json").unlink(missing_ok=True)
+    sim = Simulation(model, t_final)
+    attach_outputs(sim, scene, run_dir, opts, t_final)
+    restore(sim, ck)
+    return execute(scene, sim, opts, run_dir)
+
+
+def _norm(d):
+    if isinstance(d, dict):
+        return {k: _norm(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_norm(v) for v in d]
+    if isinstance(d, float) and d.is_integer():
+        return int(d)
+    return d
