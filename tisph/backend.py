@@ -43,8 +43,12 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
     if arch in ("vulkan", "metal"):
         if precision == "f64":
             raise UserError(f"--precision f64 is not available on {arch}: use f32 or --arch cpu/cuda")
+    import contextlib
+    import sys
+
     try:
-        ti.init(**kwargs)
+        with contextlib.redirect_stdout(sys.stderr):  # "[Taichi] Starting on arch=..."
+            ti.init(**kwargs)
     except Exception as exc:  # pragma: no cover - depends on the machine
         raise UserError(f"cannot start Taichi on arch {arch!r} ({exc}); try --arch cpu") from exc
     actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]

@@ -73,12 +73,14 @@ class _Channel(Scene):
 
     def metrics(self, sim) -> dict:
         st = sim.model.state
-        kind = st.kind.to_numpy()
-        fl = kind == FLUID
-        x = st.x.to_numpy()[fl]
-        v = st.v.to_numpy()[fl]
-        ue = self.exact_u(x[:, 1], sim.time)
-        peak = max(np.max(np.abs(self.exact_u(np.linspace(0, 1, 201), sim.time))), 1e-12)
+        return self.metrics_from_arrays(st.to_numpy(["x", "v", "kind"]), sim.time)
+
+    def metrics_from_arrays(self, arrays: dict, t: float) -> dict:
+        fl = arrays["kind"] == FLUID
+        x = arrays["x"][fl]
+        v = arrays["v"][fl]
+        ue = self.exact_u(x[:, 1], t)
+        peak = max(np.max(np.abs(self.exact_u(np.linspace(0, 1, 201), t))), 1e-12)
         return {"l2_error": float(np.sqrt(np.mean((v[:, 0] - ue) ** 2)) / peak),
                 "v_rms": float(np.sqrt(np.mean(v[:, 1] ** 2))),
                 "u_max": float(v[:, 0].max()), "u_max_exact": float(peak)}

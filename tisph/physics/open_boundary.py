@@ -119,6 +119,9 @@ class OpenBoundary(Effect):
 
     @ti.kernel
     def _collect_spares(self):
+        # serial (like the binning scatter): the same spare goes to the same inflow particle
+        # on every run, so runs and resumed runs are bit-reproducible
+        ti.loop_config(serialize=True)
         for i in range(self.state.n):
             if self.state.kind[i] == SPARE:
                 slot = ti.atomic_add(self.counters[0], 1)
@@ -128,6 +131,7 @@ class OpenBoundary(Effect):
     def _inflow(self):
         s = self.state
         ax = ti.static(self.axis)
+        ti.loop_config(serialize=True)
         for i in range(s.n):
             if s.kind[i] == INLET and s.x[i][ax] >= self.x_in:
                 slot = ti.atomic_add(self.counters[1], 1)

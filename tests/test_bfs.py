@@ -1,0 +1,117 @@
+"""Backward-facing step: geometry, buffers and recycling, mass balance, stability at the
+paper's Re = 132,000, and the laminar step."""
+
+import numpy as np
+import pytest
+
+from tisph.cases.bfs import BackwardFacingStep
+from tisph.fields.state import FLUID, INLET, OUTLET, SPARE, WALL
+from tisph.model import Model
+from tisph.reliability.watch import InstabilityWatch
+from tisph.simulation import Callback, IterationInterval, Simulation
+
+
+def build(params):
+    sc = BackwardFacingStep(params)
+    return sc, Model(sc.build())
+
+
+def test_geometry_no_fluid_in_solids_and_wall_layers_complete():
+    sc = BackwardFacingStep({"resolution": 18})
+    x, kind, geo = sc.geometry()
+    hs = sc.h_step
+    fl = kind != WALL
+    xf = x[fl]
+    assert np.all(xf[:, 1] > 0) and np.all(xf[:, 1] < 1)
+    assert not np.any((xf[:, 0] < 0) & (xf[:, 1] < hs))  # nothing inside the step
+    xw = x[~fl]
+    solid = (xw[:, 1] > 1) | (xw[:, 1] < 0) | ((xw[:, 0] < 0) & (xw[:, 1] < hs))
+    assert np.all(solid)
+    # complete layers: for fluid particles away from the open ends, the kernel support is
+    # filled — Shepard sum Σ V W within 1.5 % of 1 (as on an unbounded lattice)
+    dx, h = geo["dx"], geo["h"]
+    from tisph.physics.kernel import WendlandC2
+
+    k = WendlandC2(2, h)
+    sel = np.nonzero(fl & (x[:, 0] > geo["x_in"] + 2 * h) & (x[:, 0] < geo["x_out"] - 2 * h))[0]
+    sel = sel[:: max(1, len(sel) // 400)]
+    for i in sel:
+        r = np.linalg.norm(x - x[i], axis=1)
+        assert abs(np.sum(k.w_numpy(r)) * dx * dx - 1.0) < 0.015
+    # every wall particle has a unit normal into the fluid
+    nrm = geo["normal"][~fl]
+    assert np.allclose(np.linalg.norm(nrm, axis=1), 1.0)
+
+
+def test_presets_match_paper_particle_counts():
+    for key, n in (("40k", 40062), ("160k", 160122)):
+        sc = BackwardFacingStep({})
+        sc.set_resolution(None, key)
+        got = len(sc.geometry()[0])
+        assert abs(got - n) / n < 0.03
+
+
+def run(params, t_end, band=0.05):
+    sc, m = build(params)
+    sim = Simulation(m, t_end)
+    for cb in sc.callbacks(sim, None):
+        sim.add_callback(cb)
+    sc.params["density_band"] = band
+    watch = InstabilityWatch(m, sc)
+    sim.add_callback(Callback(watch, IterationInterval(20), name="watch"))
+    sim.run()
+    return sc, m, sim, watch
+
+
+def test_buffers_conserve_particles_and_mass_flux():
+    """Over 27 time units at coarse resolution no particle is lost or duplicated, and the
+    mass in equals the mass out within 1 % over the averaging window (after t = 12: before
+    that the particles settle from the start lattice into a disordered packing and the
+    domain gives up ~2 % of its particles; measured)."""
+    sc, m, sim, watch = run({"resolution": 12, "averaging_start": 12.0, "outlet_length": 15},
+                            27.0)
+    st = m.state.to_numpy(["x", "kind", "pid"])
+    k = st["kind"]
+    assert sorted(st["pid"].tolist()) == list(range(m.state.n))
+    active = k != SPARE
+    xa = np.round(st["x"][active] / (0.01 * m.dx)).astype(np.int64)
+    assert len(np.unique(xa, axis=0)) == active.sum()  # no two particles on one spot
+    ob = sc.open_boundary
+    assert ob.total_in > 300 and ob.total_out > 300
+    flux = np.asarray(sc.flux_history)
+    sel = flux[:, 0] >= 12.0
+    m_in = flux[sel][-1, 1] - flux[sel][0, 1]
+    m_out = flux[sel][-1, 2] - flux[sel][0, 2]
+    assert abs(m_in - m_out) / m_in < 0.01
+    n0 = int(np.sum(np.isin(sc.build().particles["kind"], [FLUID, INLET, OUTLET])))
+    n1 = int(np.sum(np.isin(k, [FLUID, INLET, OUTLET])))
+    assert n1 - n0 == ob.total_in - ob.total_out
+
+
+def test_re132000_short_run_stays_stable():
+    """The paper's set-up (sps + wall functions) at the default resolution for 2 time units:
+    no NaN, |ρ/ρ0 − 1| < 3 %, no particle in a wall (the watch trips otherwise)."""
+    sc, m, sim, watch = run({}, 2.0, band=0.03)
+    st = m.state.to_numpy(["x", "v", "rho", "kind"])
+    f = st["kind"] == FLUID
+    assert np.all(np.isfinite(st["v"])) and np.all(np.isfinite(st["rho"]))
+    assert np.max(np.abs(st["rho"][f] - 1.0)) < 0.03
+    assert watch.max_density_variation < 0.03
+    assert np.max(m.state.eddy_viscosity.to_numpy()) > 0  # SPS active
+    assert np.max(m.state.wall_shear_stress.to_numpy()) > 0  # wall functions active
+
+
+@pytest.mark.slow
+def test_laminar_step_reaches_steady_reattachment():
+    """Re = 300, parabolic inflow, no SPS/wall functions: the bubble becomes steady — the
+    reattachment length of the last two averaging batches agrees within 5 %."""
+    from tisph.analysis.reattachment import mean_reattachment_length
+
+    sc, m, sim, watch = run({"resolution": 15, "re": 300.0, "sps": False,
+                             "wall_function": False, "inlet_profile": "parabolic",
+                             "outlet_length": 20, "batch_span": 6.0}, 42.0)
+    b = sc.mean_field.batch_means(0.0)
+    xr = [mean_reattachment_length(sc.mean_field.xs, sc.mean_field.ys, bb["u_mean"],
+                                   bb["fluid"], sc.h_step) for bb in b[-2:]]
+    assert xr[0] > 1.0 and xr[1] > 1.0
+    assert abs(xr[0] - xr[1]) / xr[1] < 0.05

@@ -1,0 +1,143 @@
+"""Command line: help, list, explain/introspection, a tiny run's summary, and bad input
+(one line, exit status 2, nothing written)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def tisph(*args, cwd=None):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "tisph", *args], capture_output=True,
+                          text=True, cwd=cwd or ROOT, env=env, timeout=600)
+
+
+def test_help_and_list():
+    r = tisph("--help")
+    assert r.returncode == 0 and "python -m tisph list" in r.stdout
+    r = tisph("list")
+    names = [line.split()[0] for line in r.stdout.strip().splitlines()]
+    assert r.returncode == 0
+    assert {"bfs", "poiseuille", "couette", "taylor-green"} <= set(names)
+
+
+def test_scene_help_lists_parameters():
+    r = tisph("bfs", "--help")
+    assert r.returncode == 0
+    for name in ("re", "expansion_ratio", "sps", "wall_function", "inlet_profile"):
+        assert f"  {name} " in r.stdout
+
+
+def explain(*args):
+    r = tisph(*args, "--explain")
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def test_explain_shows_only_enabled_effects():
+    """A scene without sps has no eddy-viscosity field and no SPS pass; the BFS has both,
+    and loses both with --set sps=off (introspection of the resolved pipeline)."""
+    tg = explain("taylor-green", "--resolution", "16")
+    fields = {f["name"] for f in tg["fields"]}
+    passes = [p["pass"] for p in tg["pipeline"]]
+    assert "eddy_viscosity" not in fields and "smagorinsky_viscosity" not in passes
+    assert "wall_shear_stress" not in fields
+    bfs = explain("bfs", "--resolution", "12")
+    fields = {f["name"] for f in bfs["fields"]}
+    passes = [p["pass"] for p in bfs["pipeline"]]
+    assert {"eddy_viscosity", "wall_shear_stress", "inlet_target_velocity"} <= fields
+    assert {"smagorinsky_viscosity", "wall_shear_stress", "open_boundaries"} <= set(passes)
+    force = next(p for p in bfs["pipeline"] if p["pass"] == "force_pass")
+    assert "wall_function" in force["terms"]
+    off = explain("bfs", "--resolution", "12", "--set", "sps=off", "--set",
+                  "wall_function=off")
+    fields = {f["name"] for f in off["fields"]}
+    passes = [p["pass"] for p in off["pipeline"]]
+    assert "eddy_viscosity" not in fields and "smagorinsky_viscosity" not in passes
+    assert "wall_shear_stress" not in fields
+    assert off["parameters"]["sps"]["value"] is False
+
+
+def test_tiny_run_writes_summary(tmp_path):
+    out = tmp_path / "run"
+    r = tisph("poiseuille", "--t-end", "0.05", "--out", str(out), "--quiet", "--no-render",
+              "--set", "resolution=10")
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("scene", "particles", "steps", "sim_time", "wall_seconds",
+                "particle_steps_per_second", "arch", "precision", "version", "l2_error"):
+        assert key in s
+    assert s["complete"] is True and abs(s["sim_time"] - 0.05) < 1e-9
+    assert s["particles"] * s["steps"] / s["wall_seconds"] == pytest.approx(
+        s["particle_steps_per_second"], rel=1e-6)
+    assert (out / "snapshots.xdmf").exists() and list((out / "snapshots").glob("*.h5"))
+    assert not list(out.rglob(".*.tmp*"))  # no temporary file left behind
+
+
+BAD = [
+    (["nosuchscene"], "unknown scene"),
+    (["poiseuille", "--set", "nosuch=1"], "no parameter"),
+    (["poiseuille", "--set", "re"], "expected name=value"),
+    (["poiseuille", "--set", "re=abc"], "expected a number"),
+    (["poiseuille", "--set", "re=0"], "must be >"),
+    (["poiseuille", "--set", "re=-5"], "must be >"),
+    (["bfs", "--set", "expansion_ratio=1"], "expansion_ratio"),
+    (["bfs", "--set", "expansion_ratio=0.5"], "expansion_ratio"),
+    (["poiseuille", "--resolution", "-3"], "resolution"),
+    (["poiseuille", "--t-end", "-1"], "t-end"),
+    (["bfs", "--t-end", "1", "--set", "averaging_start=2"], "averaging_start"),
+    (["bfs", "--particles", "lots"], "--particles"),
+    (["poiseuille", "--set", "wall=sticky"], "choose one of"),
+    (["poiseuille", "--set", "density_diffusion=maybe"], "on or off"),
+    (["poiseuille", "--arch", "abacus"], "invalid choice"),
+    (["poiseuille", "--precision", "f16"], "invalid choice"),
+    (["poiseuille", "--threads", "0"], "threads"),
+    (["poiseuille", "--set", "cfl=0"], "cfl"),
+    (["render", "/nonexistent/run"], "not found"),
+    (["analyze", "/nonexistent/run"], "does not exist"),
+    (["resume", "/nonexistent/run"], "does not exist"),
+]
+
+
+@pytest.mark.parametrize("args,needle", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_one_line_exit_2_nothing_written(tmp_path, args, needle):
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if args[0] not in ("render", "analyze", "resume") else []
+    r = tisph(*args, *extra, cwd=tmp_path)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    lines = [ln for ln in r.stderr.strip().splitlines() if not ln.startswith("[Taichi]")]
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+    assert not out.exists() and not (tmp_path / "runs").exists()
+
+
+def test_non_empty_out_refused_without_force(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("user data")
+    r = tisph("poiseuille", "--out", str(out), "--t-end", "0.01", cwd=tmp_path)
+    assert r.returncode == 2 and "--force" in r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_corrupt_files_refused(tmp_path):
+    run = tmp_path / "run"
+    r = tisph("poiseuille", "--t-end", "0.02", "--out", str(run), "--quiet", "--no-render",
+              "--set", "resolution=8")
+    assert r.returncode == 0, r.stderr
+    (run / "checkpoint.h5").write_bytes(b"not an hdf5 file")
+    r = tisph("resume", str(run))
+    assert r.returncode == 2 and "corrupt" in r.stderr
+    for snap in (run / "snapshots").glob("*.h5"):
+        snap.write_bytes(b"garbage")
+    r = tisph("analyze", str(run))
+    assert r.returncode == 2 and "corrupt" in r.stderr
+    before = sorted(p.name for p in run.iterdir())
+    r = tisph("render", str(run))
+    assert r.returncode == 2
+    assert sorted(p.name for p in run.iterdir()) == before

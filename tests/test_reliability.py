@@ -1,0 +1,174 @@
+"""Instability watch (forced trips), checkpoints and resume after SIGKILL, output integrity."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from tisph.cases.channel import Poiseuille
+from tisph.errors import InstabilityError
+from tisph.fields.state import FLUID
+from tisph.model import Model
+from tisph.reliability.watch import InstabilityWatch
+from tisph.simulation import Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def tisph(*args, wait=True):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "tisph", *args]
+    if not wait:
+        return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+
+
+def all_finite_h5(path):
+    with h5py.File(path, "r") as f:
+        bad = []
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and obj.dtype.kind == "f":
+                if not np.all(np.isfinite(obj[()])):
+                    bad.append(name)
+        f.visititems(visit)
+    return not bad
+
+
+def test_forced_blow_up_stops_with_diagnosis(tmp_path):
+    """dt far too large with the limiter off: exit 3, one-line cause naming the check and
+    the dt, a diagnostic file, and no NaN in any output file."""
+    out = tmp_path / "run"
+    r = tisph("poiseuille", "--out", str(out), "--quiet", "--no-render", "--set", "dt=0.02",
+              "--set", "dt_limiter=off", "--set", "watch_every=1", "--t-end", "1")
+    assert r.returncode == 3, r.stderr
+    line = [ln for ln in r.stderr.splitlines() if ln.startswith("tisph: unstable")]
+    assert len(line) == 1 and "limiter off" in line[0] and "cfl" in line[0]
+    diag = json.loads((out / "instability.json").read_text())
+    assert diag["check"] in ("non_finite", "density_band", "inside_solid", "outside_domain")
+    assert "dt_criteria" in diag and diag["step"] >= 1
+    s = json.loads((out / "summary.json").read_text())
+    assert s["complete"] is False
+    for p in list(out.rglob("*.h5")):
+        assert all_finite_h5(p), p
+
+
+def test_particle_in_wall_trips_the_watch():
+    sc = Poiseuille({"resolution": 10})
+    m = Model(sc.build())
+    sim = Simulation(m, 1.0)
+    m.prime()
+    x = m.state.x.to_numpy()
+    k = m.state.kind.to_numpy()
+    i = int(np.nonzero(k == FLUID)[0][5])
+    x[i, 1] = -0.06  # 0.6 dx inside the lower wall: past its first particle row
+    m.state.x.from_numpy(x.astype(np.float32))
+    watch = InstabilityWatch(m, sc)
+    sim.dt = m.dt
+    with pytest.raises(InstabilityError, match="through a wall") as err:
+        watch(sim)
+    assert err.value.diagnosis["check"] == "inside_solid"
+    assert abs(err.value.diagnosis["particle"]["x"][1] + 0.06) < 1e-6
+
+
+def test_density_band_trip():
+    sc = Poiseuille({"resolution": 10, "density_band": 0.01})
+    m = Model(sc.build())
+    m.prime()
+    rho = m.state.rho.to_numpy()
+    rho[np.nonzero(m.state.kind.to_numpy() == FLUID)[0][3]] = 1.05
+    m.state.rho.from_numpy(rho.astype(np.float32))
+    sim = Simulation(m, 1.0)
+    sim.dt = m.dt
+    with pytest.raises(InstabilityError, match="density left the band"):
+        InstabilityWatch(m, sc)(sim)
+
+
+def final_state(run):
+    snaps = sorted((run / "snapshots").glob("snap_*.h5"))
+    with h5py.File(snaps[-1], "r") as f:
+        return {k: f[k][()] for k in ("x", "v", "rho", "pid")}, f.attrs["time"]
+
+
+def kill_mid_run(args, run, min_iteration):
+    """Start a run, SIGKILL it once a checkpoint past ``min_iteration`` exists."""
+    proc = tisph(*args, wait=False)
+    ck = run / "checkpoint.h5"
+    t0 = time.time()
+    while time.time() - t0 < 300:
+        if ck.exists():
+            try:
+                with h5py.File(ck, "r") as f:
+                    if int(f.attrs["iteration"]) >= min_iteration:
+                        break
+            except OSError:
+                pass
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "run ended before it could be killed; make it longer"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (run / "summary.json").exists()
+
+
+def test_poiseuille_killed_and_resumed_matches_uninterrupted(tmp_path):
+    """Bit-reproducible: the resumed run ends in the same state as one never interrupted
+    (tolerance 1e-6, i.e. f32 round-off; measured: identical)."""
+    base = ["poiseuille", "--quiet", "--no-render", "--t-end", "3", "--checkpoint-every",
+            "100", "--set", "resolution=12"]
+    ref = tmp_path / "ref"
+    assert tisph(*base, "--out", str(ref)).returncode == 0
+    run = tmp_path / "run"
+    kill_mid_run(base + ["--out", str(run)], run, 300)
+    r = tisph("resume", str(run), "--quiet")
+    assert r.returncode == 0, r.stderr
+    a, ta = final_state(ref)
+    b, tb = final_state(run)
+    assert ta == tb
+    for k in ("x", "v", "rho"):
+        assert np.max(np.abs(a[k] - b[k])) <= 1e-6
+    sa = json.loads((ref / "summary.json").read_text())
+    sb = json.loads((run / "summary.json").read_text())
+    assert sa["steps"] == sb["steps"] and abs(sa["l2_error"] - sb["l2_error"]) < 1e-9
+
+
+def test_bfs_with_buffers_killed_and_resumed(tmp_path):
+    """The BFS with its inflow/outflow buffers, recycling and time averaging: same final
+    state, same mean reattachment length after a SIGKILL and resume."""
+    base = ["bfs", "--quiet", "--no-render", "--t-end", "4", "--checkpoint-every", "150",
+            "--set", "resolution=12", "--set", "averaging_start=1", "--set",
+            "outlet_length=12", "--set", "batch_span=0.5"]
+    ref = tmp_path / "ref"
+    r = tisph(*base, "--out", str(ref))
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "run"
+    kill_mid_run(base + ["--out", str(run)], run, 600)
+    r = tisph("resume", str(run), "--quiet")
+    assert r.returncode == 0, r.stderr
+    a, _ = final_state(ref)
+    b, _ = final_state(run)
+    for k in ("x", "v", "rho"):
+        assert np.max(np.abs(a[k] - b[k])) <= 1e-6
+    sa = json.loads((ref / "summary.json").read_text())
+    sb = json.loads((run / "summary.json").read_text())
+    assert sa["reattachment_length"] == pytest.approx(sb["reattachment_length"], abs=1e-9)
+    assert sa["mass_in"] == sb["mass_in"] and sa["mass_out"] == sb["mass_out"]
+
+
+def test_resume_refuses_changed_parameters(tmp_path):
+    run = tmp_path / "run"
+    assert tisph("poiseuille", "--quiet", "--no-render", "--t-end", "0.05", "--out",
+                 str(run), "--set", "resolution=8").returncode == 0
+    meta = json.loads((run / "scene.json").read_text())
+    meta["params"]["re"] = 7.0
+    (run / "scene.json").write_text(json.dumps(meta))
+    r = tisph("resume", str(run))
+    assert r.returncode == 2 and "parameters changed" in r.stderr and "--force" in r.stderr
