@@ -103,15 +103,21 @@ def test_re132000_short_run_stays_stable():
 
 @pytest.mark.slow
 def test_laminar_step_reaches_steady_reattachment():
-    """Re = 300, parabolic inflow, no SPS/wall functions: the bubble becomes steady — the
-    reattachment length of the last two averaging batches agrees within 5 %."""
+    """Re = 300, parabolic inflow, no SPS/wall functions: the mean bubble is steady — the
+    reattachment lengths of two successive 18-unit averaging windows agree within 8 %
+    (batch-to-batch the coarse-resolution values scatter by ±12 %: measured 2.5–3.35 h)."""
     from tisph.analysis.reattachment import mean_reattachment_length
 
     sc, m, sim, watch = run({"resolution": 15, "re": 300.0, "sps": False,
                              "wall_function": False, "inlet_profile": "parabolic",
-                             "outlet_length": 20, "batch_span": 6.0}, 42.0)
-    b = sc.mean_field.batch_means(0.0)
-    xr = [mean_reattachment_length(sc.mean_field.xs, sc.mean_field.ys, bb["u_mean"],
-                                   bb["fluid"], sc.h_step) for bb in b[-2:]]
-    assert xr[0] > 1.0 and xr[1] > 1.0
-    assert abs(xr[0] - xr[1]) / xr[1] < 0.05
+                             "outlet_length": 20, "batch_span": 6.0}, 48.0)
+    mf = sc.mean_field
+    xr = []
+    for t0, t1 in ((12.0, 30.0), (30.0, 48.0)):
+        sel = [b for b in mf.batches if t0 - 1e-9 <= b["t0"] < t1 - 1e-9]
+        n = sum(b["n"] for b in sel)
+        u = sum(b["u"] for b in sel) / n
+        fluid = mf.geometry_mask & (n > 0.5 * sum(b["samples"] for b in sel))
+        xr.append(mean_reattachment_length(mf.xs, mf.ys, u, fluid, sc.h_step))
+    assert xr[0] > 1.5 and xr[1] > 1.5
+    assert abs(xr[0] - xr[1]) / xr[1] < 0.08

@@ -1,0 +1,102 @@
+"""Table 1 of Ting et al. (2006): mean reattachment length at the paper's three particle
+counts, standard SPH (no SPS, no wall functions) and SPH + Smagorinsky + wall functions.
+
+Each row is one `python -m tisph bfs --particles P` run (checkpointed: a killed row resumes
+with `python -m tisph resume benchmarks/runs/<row>`). Writes
+benchmarks/results/bfs_table1.json (rows: particles, sps, wall_function,
+reattachment_length, reattachment_interval, steps, wall_seconds, arch, ...) and
+benchmarks/results/bfs_table1.md, in the form of the paper's Table 1 with the reference rows.
+
+    python benchmarks/bfs_table1.py --rows 40k [--t-end 30] [--arch cpu] [--models both]
+"""
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+
+RESULTS = HERE / "results" / "bfs_table1.json"
+
+
+def run_row(particles: str, models: bool, t_end: float, arch: str, extra: list) -> dict:
+    tag = f"bfs_{particles}_{'sps_wf' if models else 'standard'}"
+    out = HERE / "runs" / tag
+    sets = [] if models else ["--set", "sps=off", "--set", "wall_function=off"]
+    for s in extra:
+        sets += ["--set", s]
+    if (out / "summary.json").exists():
+        s = json.loads((out / "summary.json").read_text())
+    else:
+        if (out / "checkpoint.h5").exists():
+            cmd = [sys.executable, "-m", "tisph", "resume", str(out), "--quiet"]
+        else:
+            cmd = [sys.executable, "-m", "tisph", "bfs", "--particles", particles, "--arch",
+                   arch, "--t-end", str(t_end), "--out", str(out), "--force", "--quiet",
+                   "--no-movie", "--checkpoint-interval", "120"] + sets
+        print("running:", " ".join(cmd), flush=True)
+        subprocess.run(cmd, check=True, cwd=ROOT)
+        s = json.loads((out / "summary.json").read_text())
+    return {"particles": s["particles"], "preset": particles, "sps": models,
+            "wall_function": models, "reattachment_length": s.get("reattachment_length"),
+            "reattachment_interval": s.get("reattachment_interval"),
+            "averaging_window": s.get("metrics", {}).get("averaging_window"),
+            "density_variation": s.get("density_variation"),
+            "mass_flux_balance": s.get("mass_flux_balance"),
+            "steps": s["steps"], "sim_time": s["sim_time"], "wall_seconds": s["wall_seconds"],
+            "particle_steps_per_second": s["particle_steps_per_second"],
+            "arch": s["arch"], "precision": s["precision"], "run_dir": str(out.relative_to(ROOT)),
+            "extra": extra}
+
+
+def markdown(rows: list) -> str:
+    from tisph.analysis.references import table1_reference_rows
+
+    lines = ["| Case | N | L = x_R/h | ±95 % | steps | wall s | arch |", "|---|---|---|---|---|---|---|"]
+    for r in table1_reference_rows(only_table1=True):
+        lines.append(f"| {r['case']} | {r['N'] or ''} | {r['L_over_h']:.2f} | "
+                     f"{r['uncertainty'] or ''} | | | |")
+    for r in rows:
+        name = "tisph SPH + Smagorinsky + wall functions" if r["sps"] else "tisph standard SPH"
+        ci = r.get("reattachment_interval")
+        lines.append(f"| {name} | {r['particles']} | {r['reattachment_length']:.2f} | "
+                     f"{'' if ci is None else f'{ci:.2f}'} | {r['steps']} | "
+                     f"{r['wall_seconds']:.0f} | {r['arch']} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rows", default="40k", help="comma list of presets: 40k,160k,360k")
+    ap.add_argument("--models", default="both", choices=["both", "on", "off"])
+    ap.add_argument("--t-end", type=float, default=30.0)
+    ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--set", action="append", default=[])
+    a = ap.parse_args()
+    old = json.loads(RESULTS.read_text())["rows"] if RESULTS.exists() else []
+    rows = []
+    for p in a.rows.split(","):
+        for models in {"both": (False, True), "on": (True,), "off": (False,)}[a.models]:
+            r = run_row(p, models, a.t_end, a.arch, a.set)
+            old = [o for o in old if not (o["preset"] == r["preset"] and o["sps"] == r["sps"])]
+            rows.append(r)
+            allrows = sorted(old + rows, key=lambda o: (o["particles"], o["sps"]))
+            RESULTS.parent.mkdir(parents=True, exist_ok=True)
+            RESULTS.write_text(json.dumps({"command": " ".join(sys.argv), "machine":
+                                           platform.platform(), "date":
+                                           time.strftime("%Y-%m-%d %H:%M"),
+                                           "rows": allrows}, indent=2))
+            RESULTS.with_suffix(".md").write_text(
+                f"Command: `{' '.join(sys.argv)}`, machine {platform.platform()}\n\n"
+                + markdown(allrows))
+            print(json.dumps(r), flush=True)
+
+
+if __name__ == "__main__":
+    main()

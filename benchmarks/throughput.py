@@ -1,0 +1,180 @@
+"""Throughput of the SPH step: Taylor–Green at N ≈ 10k, 40k, 160k on the CPU.
+
+Prints particle-steps per second (N × steps / wall second), seconds per step of each pass,
+the scaling of cost per particle-step from 10k to 160k, and — when PySPH is installed by
+``../shared/peers/pysph/setup.sh`` (venv /tmp/peer-pysph) — PySPH's WCSPH Taylor–Green on the
+same N in the same script, and the ratio. Results go to benchmarks/results/throughput.json
+and .md.
+
+    python benchmarks/throughput.py [--sizes 100,200,400] [--steps 200] [--threads 2]
+                                    [--pysph] [--precision f32]
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+
+PEER = ROOT.parent / "shared" / "peers" / "pysph"
+PEER_PY = Path("/tmp/peer-pysph/bin/python")
+
+
+def profiled_steps(model, steps: int) -> dict:
+    """Model.step split into its passes with a sync after each (for the per-pass table)."""
+    import taichi as ti
+
+    t = {}
+
+    def timed(name, fn, *a):
+        ti.sync()
+        t0 = time.perf_counter()
+        fn(*a)
+        ti.sync()
+        t[name] = t.get(name, 0.0) + time.perf_counter() - t0
+
+    it = model.integrator
+    for _ in range(steps):
+        dt = model.dt
+        timed("kick", it.kick, 0.5 * dt)
+        timed("drift", it.drift, dt)
+        for p in model.stage_passes["post_drift"]:
+            timed(p.name, p.run, model, dt)
+        timed("neighbour_update", model.nbrs.update)
+        timed("density_pass", model.interaction.density_pass)
+        timed("advance_density", it.advance_density, dt)
+        for p in model.stage_passes["pre_rates"]:
+            timed(p.name, p.run, model, dt)
+        timed("force_pass", model.interaction.force_pass)
+        for p in model.stage_passes["post_rates"]:
+            timed(p.name, p.run, model, dt)
+        timed("kick ", it.kick, 0.5 * dt)
+        timed("dt_reductions", model.next_dt)
+    return {k: v / steps for k, v in t.items()}
+
+
+def run_tisph(nx: int, steps: int, params: dict) -> dict:
+    import taichi as ti
+
+    from tisph.cases.taylor_green import TaylorGreen
+    from tisph.model import Model
+
+    sc = TaylorGreen({"resolution": nx, **params})
+    model = Model(sc.build())
+    model.prime()
+    for _ in range(20):  # compile and warm up
+        model.step(model.dt)
+        model.next_dt()
+    ti.sync()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        model.step(model.dt)
+        model.next_dt()
+    ti.sync()
+    wall = time.perf_counter() - t0
+    per_pass = profiled_steps(model, max(20, steps // 4))
+    cnt = model.nbrs.nbr_count.to_numpy()
+    n = model.state.n
+    return {"code": "tisph", "N": n, "steps": steps, "wall_s": wall,
+            "psteps_per_s": n * steps / wall, "s_per_step": wall / steps,
+            "mean_neighbours": float(cnt.mean()), "list_radius_over_dx":
+            model.nbrs.radius / model.dx, "support_over_dx": model.kernel.support / model.dx,
+            "per_pass_s": per_pass, "list_builds": model.nbrs.builds}
+
+
+def run_pysph(nx: int, mode: str) -> dict | None:
+    if not PEER_PY.exists():
+        return None
+    out = Path("/tmp/peer-pysph/runs") / f"tp_{nx}_{mode}"
+    env = dict(os.environ)
+    if mode == "omp":
+        env["OMP_NUM_THREADS"] = str(os.cpu_count())
+        env["OMP_WAIT_POLICY"] = "passive"
+    tf = {50: 0.2, 100: 0.1, 200: 0.02, 400: 0.005}.get(nx, 0.02)
+    cmd = [str(PEER_PY), str(PEER / "bench_case.py"), "tg", "--scheme", "wcsph", "--nx",
+           str(nx), "--tf", str(tf), "--out", str(out)] + (["--openmp"] if mode == "omp"
+                                                           else [])
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+    except subprocess.TimeoutExpired:
+        return {"code": "pysph", "mode": mode, "status": "timeout"}
+    for line in p.stdout.splitlines():
+        if line.startswith("RESULT "):
+            r = json.loads(line[7:])
+            return {"code": "pysph", "mode": mode, "N": r["N"], "steps": r["steps"],
+                    "wall_s": r["run_s"], "psteps_per_s": r["psteps_per_s"],
+                    "neighbours_note": "quintic spline, h = dx, support 3h (~28 neighbours)"}
+    return {"code": "pysph", "mode": mode, "status": "failed", "stderr": p.stderr[-500:]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", default="100,200,400")
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--threads", type=int, default=os.cpu_count())
+    ap.add_argument("--precision", default="f32")
+    ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--pysph", action="store_true", help="also run PySPH (if installed)")
+    ap.add_argument("--out", default=str(HERE / "results" / "throughput"))
+    a = ap.parse_args()
+    from tisph import backend
+
+    backend.init(a.arch, a.precision, a.threads if a.arch == "cpu" else None)
+    rows = []
+    for nx in [int(s) for s in a.sizes.split(",")]:
+        r = run_tisph(nx, a.steps, {})
+        r["arch"] = a.arch
+        rows.append(r)
+        print(f"tisph  N={r['N']:>7d} {r['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
+              f"({r['s_per_step'] * 1e3:.2f} ms/step, {r['mean_neighbours']:.1f} neighbours)",
+              flush=True)
+        print("        per pass (ms): " + ", ".join(
+            f"{k.strip()}={v * 1e3:.3f}" for k, v in r["per_pass_s"].items()), flush=True)
+        if a.pysph:
+            for mode in ("serial", "omp"):
+                p = run_pysph(nx, mode)
+                if p and "psteps_per_s" in p:
+                    p["ratio_tisph_over_pysph"] = r["psteps_per_s"] / p["psteps_per_s"]
+                    print(f"pysph  N={p['N']:>7d} {p['psteps_per_s'] / 1e6:6.2f} M "
+                          f"particle-steps/s ({mode}); tisph/pysph = "
+                          f"{p['ratio_tisph_over_pysph']:.1f}x", flush=True)
+                if p:
+                    rows.append(p)
+    ti_rows = [r for r in rows if r["code"] == "tisph"]
+    if len(ti_rows) >= 2:
+        scale = (ti_rows[-1]["s_per_step"] / ti_rows[-1]["N"]) / (
+            ti_rows[0]["s_per_step"] / ti_rows[0]["N"])
+        print(f"cost per particle-step, N={ti_rows[-1]['N']} vs N={ti_rows[0]['N']}: "
+              f"{scale:.2f}x")
+    else:
+        scale = None
+    meta = {"command": " ".join(sys.argv), "machine": platform.platform(),
+            "cpus": os.cpu_count(), "threads": a.threads, "precision": a.precision,
+            "date": time.strftime("%Y-%m-%d %H:%M"), "scaling_160k_over_10k": scale}
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    lines = ["| code | mode | N | M particle-steps/s | ms/step | neighbours | ratio |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if "psteps_per_s" not in r:
+            continue
+        lines.append(f"| {r['code']} | {r.get('mode', a.arch + ' ' + str(a.threads) + 'T')} | "
+                     f"{r['N']} | {r['psteps_per_s'] / 1e6:.2f} | "
+                     f"{r.get('s_per_step', r['wall_s'] / r['steps']) * 1e3:.2f} | "
+                     f"{r.get('mean_neighbours', 28):.0f} | "
+                     f"{r.get('ratio_tisph_over_pysph', '')} |")
+    out.with_suffix(".md").write_text(f"Command: `{meta['command']}`  \nMachine: "
+                                      f"{meta['machine']}, {meta['cpus']} CPUs, "
+                                      f"{meta['date']}\n\n" + "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
