@@ -58,7 +58,8 @@ def run_row(particles: str, models: bool, t_end: float, arch: str, extra: list) 
 def markdown(rows: list) -> str:
     from tisph.analysis.references import table1_reference_rows
 
-    lines = ["| Case | N | L = x_R/h | ±95 % | steps | wall s | arch |", "|---|---|---|---|---|---|---|"]
+    lines = ["| Case | N | L = x_R/h | ±95 % | steps | wall s | arch |",
+             "|---|---|---|---|---|---|---|"]
     for r in table1_reference_rows(only_table1=True):
         lines.append(f"| {r['case']} | {r['N'] or ''} | {r['L_over_h']:.2f} | "
                      f"{r['uncertainty'] or ''} | | | |")

@@ -15,8 +15,7 @@ from tisph.physics.eos import TaitEOS
 from tisph.physics.kernel import WendlandC2
 from tisph.physics.momentum import ClearyViscosity, PressureGradient, lattice_viscosity_factor
 from tisph.physics.turbulence import SmagorinskyViscosity
-from tisph.physics.wall_function import (WallFunction, friction_velocity,
-                                         wall_kernel_moment)
+from tisph.physics.wall_function import WallFunction, friction_velocity, wall_kernel_moment
 
 
 def lattice_model(n=30, effects=(), periodic=(False, False), v=None, rho=None, extra=None,

@@ -42,7 +42,8 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
         kwargs["cpu_max_num_threads"] = threads
     if arch in ("vulkan", "metal"):
         if precision == "f64":
-            raise UserError(f"--precision f64 is not available on {arch}: use f32 or --arch cpu/cuda")
+            raise UserError(f"--precision f64 is not available on {arch}: use f32 or "
+                            "--arch cpu/cuda")
     import contextlib
     import sys
 

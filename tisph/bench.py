@@ -8,7 +8,6 @@ particles, steps, wall seconds, particle-steps/s and the error against the scene
 (error against wall time, log–log, Pareto front marked).
 """
 
-import argparse
 import csv
 import json
 import math

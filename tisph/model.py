@@ -193,7 +193,8 @@ class Model:
             "pipeline": self.pipeline(),
             "fields": self.state.describe(),
             "neighbours": self.nbrs.describe(),
-            "time_step": {"scheme": "kick-drift-kick leapfrog (velocity Verlet), density drifted with positions",
+            "time_step": {"scheme": "kick-drift-kick leapfrog (velocity Verlet), density "
+                                    "drifted with positions",
                           **self.limiter.c, "fixed_dt": self.limiter.fixed_dt,
                           "limiter": self.limiter.limiter},
         }

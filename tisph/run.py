@@ -167,6 +167,7 @@ def summary(scene, sim, opts: RunOptions, metrics: dict, complete: bool) -> dict
         "machine": {"platform": platform.platform(), "python": platform.python_version()},
         "params": scene.params, "neighbour_builds": sim.model.nbrs.builds,
         "last_dt": sim.dt, "dt_limited_by": sim.model.limiter.last.get("limited_by"),
+        "cfl": sim.model.limiter.c["cfl"], "cfl_capped": sim.model.limiter.cfl_capped,
         "metrics_doc": scene.metrics_doc,
         "metrics": metrics, **{k: v for k, v in metrics.items() if not isinstance(v, list)},
     }

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Protocol
 
 
 class Schedule(Protocol):
-    def due(self, sim: "Simulation") -> bool: ...
+    def due(self, sim: Simulation) -> bool: ...
 
 
 @dataclass
@@ -114,12 +115,21 @@ class Simulation:
         self.stop_requested = False
         self.completed = False
         self.particle_steps = 0
+        self._run_started = None
 
     def add_callback(self, cb: Callback) -> None:
         self.callbacks.append(cb)
 
-    def run(self) -> "Simulation":
+    @property
+    def elapsed(self) -> float:
+        """Wall seconds spent in run() so far, including earlier (resumed) sessions."""
+        if self._run_started is None:
+            return self.wall_seconds
+        return self.wall_seconds + time.perf_counter() - self._run_started
+
+    def run(self) -> Simulation:
         t0 = time.perf_counter()
+        self._run_started = t0
         model = self.model
         if not model.primed:
             model.prime()
@@ -146,6 +156,7 @@ class Simulation:
                         cb.func(self)
         finally:
             self.wall_seconds += time.perf_counter() - t0
+            self._run_started = None
         self.completed = self.time >= self.t_end * (1 - 1e-12)
         for cb in self.callbacks:
             if cb.finalize is not None:

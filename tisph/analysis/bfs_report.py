@@ -33,8 +33,12 @@ def read_mean_field(path) -> dict:
 def analyse(mean: dict, h: float, batches: list | None, rows_t, rows, xs, run_dir,
             flux=None) -> dict:
     from .profiles import plot_profiles, velocity_profiles, write_profiles_csv
-    from .reattachment import (batch_means_interval, instantaneous_reattachment,
-                               mean_reattachment_length, separation_points)
+    from .reattachment import (
+        batch_means_interval,
+        instantaneous_reattachment,
+        mean_reattachment_length,
+        separation_points,
+    )
     from .streamlines import plot_streamlines
 
     run_dir = Path(run_dir) if run_dir is not None else None

@@ -38,8 +38,8 @@ ENGINE_PARAMS: dict[str, Param] = {
                                  min=0.0, max=1.0),
     "shifting": Param(False, "particle shifting (Sun et al. 2017 form)", "onoff"),
     "shifting_coefficient": Param(0.5, "particle shifting strength", min=0.0, max=100.0),
-    "cfl": Param(0.25, "Courant number of the acoustic dt limit", min=0.0, max=2.0,
-                 min_exclusive=True),
+    "cfl": Param(0.25, "Courant number of the acoustic dt limit (capped at 1.0 unless "
+                 "dt_limiter=off)", min=0.0, max=10.0, min_exclusive=True),
     "dt_force": Param(0.25, "coefficient of the force dt limit", min=0.0, max=2.0,
                       min_exclusive=True),
     "dt_viscous": Param(0.125, "coefficient of the viscous dt limit", min=0.0, max=2.0,

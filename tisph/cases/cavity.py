@@ -1,13 +1,230 @@
-"""Lid-driven cavity (placeholder until its issue lands)."""
+"""Lid-driven cavity: the unit square, the lid y = 1 sliding at U = 1, no-slip elsewhere.
 
-from .base import Scene
+Geometry (non-dimensional, L = U = 1, ρ0 = 1, ν = U L/Re): fluid on a square lattice filling
+[0, 1]², surrounded by ``wall_layers`` (at least ⌈2h/dx⌉) layers of generalised wall particles
+(Adami, Hu & Adams 2012). The lid is the wall particles above y = 1 with 0 < x < 1; they stay
+in place but carry the prescribed velocity v = (U, 0), which enters the no-slip ghost velocity
+2 v_w − ṽ_f of the viscous term. The four corner blocks of wall particles are at rest, so the
+two singular corners where the lid meets the side walls see a velocity jump from U to 0
+between neighbouring wall particles, as in the continuum problem.
+
+Effects: continuity, Tait EOS with c_s = 10 U (``cs_factor``), δ-SPH density diffusion,
+symmetric pressure gradient, Morris viscosity (``viscosity=cleary`` for the paper's form).
+No body force, no shifting, no background pressure (the defaults of the engine).
+
+Reference: Ghia, Ghia & Shin 1982, J. Comput. Phys. 48:387-411, Tables I and II
+(u on the vertical centre-line x = 0.5, v on the horizontal centre-line y = 0.5, at
+Re = 100 and 1000; ``../shared/notes/references.md``).
+
+Metrics (at t_end, the flow having reached its steady state):
+- ``u_centreline_error``: max over Ghia's interior points (0 < y < 1) of |u_sph − u_ghia|/U
+  on x = 0.5;
+- ``v_centreline_error``: the same for v on y = 0.5 (0 < x < 1);
+- ``max_centreline_error``: the larger of the two.
+The end points of Ghia's tables lie on the walls, where the velocity is the boundary condition;
+they are left out. The SPH velocity at a point is the Shepard-normalised kernel interpolation
+Σ_b V_b v_b W(x − x_b)/Σ_b V_b W(x − x_b), V_b = m_b/ρ_b, over fluid particles and wall particles,
+a wall particle carrying its no-slip ghost velocity (the velocity the fluid sees in the
+viscous term; its prescribed velocity under ``wall=repulsive``). The sampled profiles are
+returned too (``u_centreline``, ``v_centreline``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import UserError
+from ..fields.state import FLUID, WALL
+from ..params import Param
+from ..simulation import Callback, TimeInterval
+from .base import Scene, as_domain, lattice, particle_arrays
+
+# Ghia, Ghia & Shin 1982, Table I: u(y) on the vertical centre-line x = 0.5.
+GHIA_Y = np.array([1.0000, 0.9766, 0.9688, 0.9609, 0.9531, 0.8516, 0.7344, 0.6172, 0.5000,
+                   0.4531, 0.2813, 0.1719, 0.1016, 0.0703, 0.0625, 0.0547, 0.0000])
+GHIA_U = {
+    100: np.array([1.00000, 0.84123, 0.78871, 0.73722, 0.68717, 0.23151, 0.00332, -0.13641,
+                   -0.20581, -0.21090, -0.15662, -0.10150, -0.06434, -0.04775, -0.04192,
+                   -0.03717, 0.0]),
+    1000: np.array([1.00000, 0.65928, 0.57492, 0.51117, 0.46604, 0.33304, 0.18719, 0.05702,
+                    -0.06080, -0.10648, -0.27805, -0.38289, -0.29730, -0.22220, -0.20196,
+                    -0.18109, 0.0]),
+}
+# Ghia, Ghia & Shin 1982, Table II: v(x) on the horizontal centre-line y = 0.5.
+GHIA_X = np.array([1.0000, 0.9688, 0.9609, 0.9531, 0.9453, 0.9063, 0.8594, 0.8047, 0.5000,
+                   0.2344, 0.2266, 0.1563, 0.0938, 0.0781, 0.0703, 0.0625, 0.0000])
+GHIA_V = {
+    100: np.array([0.0, -0.05906, -0.07391, -0.08864, -0.10313, -0.16914, -0.22445, -0.24533,
+                   0.05454, 0.17527, 0.17507, 0.16077, 0.12317, 0.10890, 0.10091, 0.09233,
+                   0.0]),
+    1000: np.array([0.0, -0.21388, -0.27669, -0.33714, -0.39188, -0.51550, -0.42665, -0.31966,
+                    0.02526, 0.32235, 0.33075, 0.37095, 0.32627, 0.30353, 0.29012, 0.27485,
+                    0.0]),
+}
+
+
+def shepard_velocity(points: np.ndarray, x: np.ndarray, vel: np.ndarray, vol: np.ndarray,
+                     kernel) -> np.ndarray:
+    """Σ_b V_b v_b W(|p − x_b|) / Σ_b V_b W(|p − x_b|) at each point (numpy, host side)."""
+    out = np.full((len(points), vel.shape[1]), np.nan)
+    for k, pt in enumerate(points):
+        r = np.linalg.norm(x - pt, axis=1)
+        near = r < kernel.support
+        w = vol[near] * kernel.w_numpy(r[near])
+        sw = w.sum()
+        if sw > 0:
+            out[k] = (w[:, None] * vel[near]).sum(axis=0) / sw
+    return out
 
 
 class LidDrivenCavity(Scene):
     name = "cavity"
-    summary = "lid-driven cavity, Re 100/1000, vs Ghia et al. 1982 (not built yet)"
+    summary = "lid-driven cavity, Re 100 (or 1000), centre-line velocities vs Ghia et al. 1982"
+    reference = "Ghia, Ghia & Shin 1982, J. Comput. Phys. 48:387, Tables I-II"
+    parameters = {
+        "re": Param(100.0, "Reynolds number U L / nu (Ghia's tables: 100 and 1000)", min=0.0,
+                    min_exclusive=True),
+        "resolution": Param(40, "particles along the cavity side", "int", min=8, max=4000),
+        "lid_speed": Param(1.0, "lid speed U (the reference velocity)", min=0.0,
+                           min_exclusive=True),
+        "history_every": Param(1.0, "sim time between centre-line error samples (0 = off)",
+                               min=0.0),
+    }
+    # Morris's viscous form is the more accurate one on lattice-like shear flows
+    defaults_override = {"viscosity": "morris"}
+    metrics_doc = {
+        "max_centreline_error": "max of u_ and v_centreline_error (/ lid speed)",
+        "u_centreline_error": "max |u - u_ghia| / U over Ghia's interior points on x = 0.5",
+        "v_centreline_error": "max |v - v_ghia| / U over Ghia's interior points on y = 0.5",
+        "u_centreline_rms": "RMS of u - u_ghia over the same points / U",
+        "v_centreline_rms": "RMS of v - v_ghia over the same points / U",
+        "density_variation": "max |rho/rho0 - 1| of the fluid at t_end",
+        "error_history": "(t, max_centreline_error) every history_every (steadiness check)",
+    }
+    t_end_default = 20.0
+    snapshot_interval = 2.0
+    energy_source = True  # the lid drives the flow
+
+    def validate(self):
+        pass
+
+    @property
+    def reference_velocity(self) -> float:
+        return self.params["lid_speed"]
+
+    def ghia_re(self) -> int | None:
+        re = self.params["re"]
+        for k in GHIA_U:
+            if abs(re - k) < 1e-9 * k:
+                return k
+        return None
+
+    def check_t_end(self, t_end: float) -> None:
+        if t_end < 0.5:
+            raise UserError(f"cavity: --t-end {t_end:g} is far too short for a steady state "
+                            f"(default {self.t_end_default:g} lid times)")
 
     def build(self):
-        from ..errors import UserError
+        p = self.params
+        n = p["resolution"]
+        U = self.reference_velocity
+        dx, h = self.spacing_and_h(1.0, n)
+        nl = p["wall_layers"]
+        if p["wall"] == "generalised":
+            nl = max(nl, int(math.ceil(2 * h / dx)))
+        W = nl * dx
+        self.dx = dx
+        allp = lattice([-W, -W], [1.0 + W, 1.0 + W], dx)
+        inside = ((allp[:, 0] > 0) & (allp[:, 0] < 1) & (allp[:, 1] > 0) & (allp[:, 1] < 1))
+        fluid = allp[inside]
+        wall = allp[~inside]
+        lid = wall[:, 1] > 1.0
+        x = np.concatenate([fluid, wall])
+        kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
+        v = np.zeros_like(x)
+        v[len(fluid):][lid, 0] = U
+        eos = self.make_eos(U)
+        parts = particle_arrays(x, kind, eos.rho0, dx, v)
+        nu = U * 1.0 / p["re"]
+        self.nu = nu
+        wall_eff = self.make_wall(dx, U)
+        effects = self.fluid_effects(nu, wall_eff)
+        dom = as_domain([-W, -W], [1.0 + W, 1.0 + W], [False, False])
+        return self.spec(dx, h, dom, parts, eos, effects, wall=wall_eff)
 
-        raise UserError("scene cavity is not built yet")
+    def solids(self):
+        big = 1e9
+        return [([-big, -big], [big, 0.0]), ([-big, 1.0], [big, big]),
+                ([-big, -big], [0.0, big]), ([1.0, -big], [big, big])]
+
+    def fluid_region(self):
+        return ([0.0, 0.0], [1.0, 1.0])
+
+    # ------------------------------------------------------------------ metrics
+    def centreline_errors(self, arrays: dict, kernel) -> dict:
+        """Errors against Ghia's tables from host arrays x, v, rho, m, kind (and the wall
+        ghost velocity when present)."""
+        U = self.reference_velocity
+        kind = arrays["kind"]
+        use = (kind == FLUID) | (kind == WALL)
+        x = arrays["x"][use].astype(float)
+        vel = arrays["v"].astype(float).copy()
+        if "wall_ghost_velocity" in arrays:
+            w = kind == WALL
+            vel[w] = arrays["wall_ghost_velocity"][w]
+        vel = vel[use]
+        vol = (arrays["m"] / arrays["rho"])[use].astype(float)
+        ui = (GHIA_Y > 0) & (GHIA_Y < 1)
+        vi = (GHIA_X > 0) & (GHIA_X < 1)
+        pu = np.stack([np.full(ui.sum(), 0.5), GHIA_Y[ui]], axis=1)
+        pv = np.stack([GHIA_X[vi], np.full(vi.sum(), 0.5)], axis=1)
+        u_s = shepard_velocity(pu, x, vel, vol, kernel)[:, 0] / U
+        v_s = shepard_velocity(pv, x, vel, vol, kernel)[:, 1] / U
+        out = {"u_centreline": [[float(a), float(b)] for a, b in zip(GHIA_Y[ui], u_s)],
+               "v_centreline": [[float(a), float(b)] for a, b in zip(GHIA_X[vi], v_s)]}
+        re = self.ghia_re()
+        if re is None:
+            return out
+        du = u_s - GHIA_U[re][ui]
+        dv = v_s - GHIA_V[re][vi]
+        out.update({"u_centreline_error": float(np.max(np.abs(du))),
+                    "v_centreline_error": float(np.max(np.abs(dv))),
+                    "u_centreline_rms": float(np.sqrt(np.mean(du ** 2))),
+                    "v_centreline_rms": float(np.sqrt(np.mean(dv ** 2)))})
+        out["max_centreline_error"] = max(out["u_centreline_error"],
+                                          out["v_centreline_error"])
+        return out
+
+    def _arrays(self, sim) -> dict:
+        st = sim.model.state
+        names = ["x", "v", "rho", "m", "kind"]
+        if st.has("wall_ghost_velocity"):
+            names.append("wall_ghost_velocity")
+        return st.to_numpy(names)
+
+    def callbacks(self, sim, out_dir):
+        self._history = []
+        every = self.params["history_every"]
+        if every <= 0 or self.ghia_re() is None:
+            return []
+        model = sim.model
+
+        def record(sim):
+            e = self.centreline_errors(self._arrays(sim), model.kernel)
+            self._history.append((sim.time, e["max_centreline_error"]))
+
+        return [Callback(record, TimeInterval(every), name="centreline_error")]
+
+    def metrics(self, sim) -> dict:
+        arrays = self._arrays(sim)
+        out = self.centreline_errors(arrays, sim.model.kernel)
+        fl = arrays["kind"] == FLUID
+        out["density_variation"] = float(np.max(np.abs(arrays["rho"][fl] / sim.model.eos.rho0
+                                                       - 1.0)))
+        if self.ghia_re() is None:
+            out["note"] = (f"Re = {self.params['re']:g}: Ghia et al. tabulate Re 100 and 1000 "
+                           "only; no error reported")
+        out["error_history"] = [list(map(float, r)) for r in getattr(self, "_history", [])]
+        return out

@@ -1,13 +1,208 @@
-"""Dam break (placeholder until its issue lands)."""
+"""2D dam break: a water column of width a and height 2a collapses under gravity along the
+floor of a tank (Martin & Moyce 1952, their n² = 2 column; Koshizuka & Oka 1996 with L = a).
 
-from .base import Scene
+Geometry (non-dimensional a = 1, g = 1, ρ0 = 1): the column fills [0, a] × [0, H], H = 2a,
+against the left wall of a tank [0, ``tank_length``·a] × [0, ``tank_height``·a] (default 8a
+long, so that the front runs through Martin & Moyce's whole table, z/a ≤ 6.7, before it meets
+the far wall; no lid). Walls: ``wall_layers`` (at least ⌈2h/dx⌉) layers of generalised wall
+particles (Adami, Hu & Adams 2012) whose pressure includes the hydrostatic correction
+g · Σ ρ_f r_wf W (their eq. 27). The free surface needs no treatment: with the continuity
+density a surface particle simply keeps ρ ≈ ρ0 and p ≈ 0. No particle shifting and no
+background pressure.
+
+Start: at rest, hydrostatic: p = ρ0 g (H − y), ρ from the inverse Tait equation, m = ρ dx² (so
+every particle starts with the lattice volume dx² and in equilibrium with the walls).
+
+Effects: continuity, Tait EOS with c_s = 10 √(2 g H) (``cs_factor`` × the reference velocity
+√(2gH), the speed of a fall from the column top), δ-SPH density diffusion, symmetric
+pressure gradient, Morris viscosity with ν = ``nu`` (default 6.6e-5 √(g a³): water,
+10⁻⁶ m²/s, at Martin & Moyce's a = 1.125 in = 28.6 mm; the collapse is inertial and the
+no-slip floor only drags the thin tip of the surge), gravity.
+
+Metric: the surge front z(t) = the largest x of the fluid particles within
+``front_band`` spacings of the floor, recorded every ``front_every`` steps, against Martin &
+Moyce 1952 (T = t √(2g/a), Z = z/a) at their tabulated times T ≤ t_end √(2g/a):
+- ``surge_front_error``: max over those points of |Z_sph − Z_mm| / Z_mm;
+- ``surge_front_rms``: the RMS of the same relative errors;
+- ``surge_front_error_ko``, ``surge_front_rms_ko``: the same against Koshizuka & Oka 1996.
+The recorded history (``surge_front``: (T, Z) pairs) and the values at the tabulated times
+(``front_at_reference``: (T, Z_mm, Z_sph)) are returned too.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import UserError
+from ..fields.state import FLUID, WALL
+from ..params import Param
+from ..simulation import Callback, IterationInterval
+from .base import Scene, as_domain, lattice, particle_arrays
+
+# Martin & Moyce 1952 (Phil. Trans. R. Soc. A 244:312), column width a = 1.125 in, height 2a:
+# surge front (T = t sqrt(2g/a), Z = z/a)  (../shared/notes/references.md)
+MARTIN_MOYCE = np.array([(0.849, 1.245), (1.212, 1.443), (1.602, 1.884), (2.283, 2.689),
+                         (2.950, 3.728), (3.598, 4.528), (3.905, 4.999), (4.592, 5.841),
+                         (4.961, 6.271), (5.316, 6.717)])
+# Koshizuka & Oka 1996 (Nucl. Sci. Eng. 123:421), experiment, column L x 2L:
+# surge front (t sqrt(2g/L), z/L)
+KOSHIZUKA_OKA = np.array([(0.0, 1.0), (0.381, 1.111), (0.769, 1.252), (1.153, 1.505),
+                          (1.537, 1.892), (1.935, 2.241), (2.323, 2.615), (2.719, 3.003),
+                          (3.096, 3.624)])
 
 
 class DamBreak(Scene):
     name = "dam-break"
-    summary = "2D dam break with free surface, vs Martin & Moyce 1952 (not built yet)"
+    summary = "2D dam break (column a x 2a), surge front vs Martin & Moyce 1952"
+    reference = ("Martin & Moyce 1952, Phil. Trans. R. Soc. A 244:312 (surge front); "
+                 "Koshizuka & Oka 1996")
+    parameters = {
+        "resolution": Param(40, "particles across the column width a", "int", min=4,
+                            max=4000),
+        "column_height": Param(2.0, "column height H / a (Martin & Moyce: 2)", min=0.25,
+                               max=10.0),
+        "tank_length": Param(8.0, "tank length / a", min=1.5, max=100.0),
+        "tank_height": Param(4.0, "tank wall height / a", min=0.5, max=100.0),
+        "g": Param(1.0, "gravity (non-dimensional)", min=0.0, min_exclusive=True),
+        "nu": Param(6.6e-5, "kinematic viscosity in units of sqrt(g a^3) (6.6e-5: water, "
+                    "1e-6 m^2/s, in Martin & Moyce's a = 1.125 in column)", min=0.0),
+        "front_every": Param(5, "surge-front sampling interval in steps", "int", min=1),
+        "front_band": Param(2.0, "particles closer than this many spacings to the floor "
+                            "count for the surge front", min=0.5, max=10.0),
+    }
+    metrics_doc = {
+        "surge_front_error": "max relative error of z/a vs Martin & Moyce 1952 at their "
+                             "tabulated times up to t_end",
+        "surge_front_rms": "RMS of the same relative errors",
+        "surge_front_error_ko": "max relative error of z/a vs Koshizuka & Oka 1996",
+        "surge_front_rms_ko": "RMS of the same relative errors",
+        "front_final": "z/a at t_end",
+        "mass_error": "relative change of the total fluid mass",
+        "density_variation": "max |rho/rho0 - 1| of the fluid at t_end",
+        "surge_front": "(T, z/a) history, T = t sqrt(2g/a)",
+        "front_at_reference": "(T, z_mm/a, z_sph/a) at Martin & Moyce's times",
+    }
+    # T = 3.905 (Martin & Moyce: z/a = 5.0), with g = a = 1
+    t_end_default = 3.905 / math.sqrt(2.0)
+    snapshot_interval = 0.25
+    energy_source = True  # potential energy turns into kinetic energy
+
+    def validate(self):
+        p = self.params
+        if p["tank_length"] <= 1.0 + 1e-9:
+            raise UserError("dam-break: tank_length must exceed the column width 1")
+        if p["tank_height"] < p["column_height"]:
+            raise UserError(f"dam-break: tank_height {p['tank_height']:g} is lower than the "
+                            f"column ({p['column_height']:g})")
+
+    @property
+    def reference_velocity(self) -> float:
+        p = self.params
+        return math.sqrt(2.0 * p["g"] * p["column_height"])
+
+    def time_scale(self) -> float:
+        """T = t × this: √(2g/a) with a = 1."""
+        return math.sqrt(2.0 * self.params["g"])
 
     def build(self):
-        from ..errors import UserError
+        p = self.params
+        n = p["resolution"]
+        dx, h = self.spacing_and_h(1.0, n)
+        self.dx = dx
+        nl = p["wall_layers"]
+        if p["wall"] == "generalised":
+            nl = max(nl, int(math.ceil(2 * h / dx)))
+        W = nl * dx
+        H = round(p["column_height"] / dx) * dx
+        L = round(p["tank_length"] / dx) * dx
+        Ht = round(p["tank_height"] / dx) * dx
+        self.H, self.L, self.Ht = H, L, Ht
+        fluid = lattice([0.0, 0.0], [1.0, H], dx)
+        allw = lattice([-W, -W], [L + W, Ht], dx)
+        inside = (allw[:, 0] > 0) & (allw[:, 0] < L) & (allw[:, 1] > 0)
+        wall = allw[~inside]
+        x = np.concatenate([fluid, wall])
+        kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
+        g = [0.0, -p["g"]]
+        eos = self.make_eos(self.reference_velocity)
+        parts = particle_arrays(x, kind, eos.rho0, dx)
+        # hydrostatic start: p = rho0 g (H - y), rho by the inverse Tait equation
+        fl = kind == FLUID
+        pres = eos.rho0 * p["g"] * (H - x[fl, 1])
+        rho = eos.rho0 * (pres / eos.b + 1.0) ** (1.0 / eos.gamma)
+        parts["rho"][fl] = rho
+        parts["m"][fl] = rho * dx ** 2
+        parts["p"][fl] = pres + eos.p_background
+        self.fluid_mass0 = float(parts["m"][fl].sum())
+        wall_eff = self.make_wall(dx, self.reference_velocity, g, gh=p["g"] * H)
+        effects = self.fluid_effects(p["nu"] * math.sqrt(p["g"]), wall_eff, g)
+        dom = as_domain([-W, -W], [L + W, Ht], [False, False])
+        return self.spec(dx, h, dom, parts, eos, effects, wall=wall_eff)
 
-        raise UserError("scene dam-break is not built yet")
+    def solids(self):
+        big = 1e9
+        L = getattr(self, "L", self.params["tank_length"])
+        return [([-big, -big], [big, 0.0]), ([-big, -big], [0.0, big]),
+                ([L, -big], [big, big])]
+
+    def fluid_region(self):
+        L = getattr(self, "L", self.params["tank_length"])
+        return ([0.0, 0.0], [L, 1e9])
+
+    # ------------------------------------------------------------------ surge front
+    def front(self, x: np.ndarray, kind: np.ndarray) -> float:
+        """Largest x (in units of a) of the fluid particles within front_band spacings of
+        the floor y = 0."""
+        fl = kind == FLUID
+        near = fl & (x[:, 1] < self.params["front_band"] * self.dx)
+        return float(x[near, 0].max()) if near.any() else float("nan")
+
+    def callbacks(self, sim, out_dir):
+        self._front = []
+        st = sim.model.state
+        ts = self.time_scale()
+
+        def record(sim):
+            self._front.append((sim.time * ts, self.front(st.x.to_numpy(),
+                                                          st.kind.to_numpy())))
+
+        return [Callback(record, IterationInterval(self.params["front_every"]),
+                         name="surge_front", at_start=True)]
+
+    @staticmethod
+    def compare(history: np.ndarray, ref: np.ndarray, t_max: float) -> dict:
+        """Relative errors of the history (T, Z) at the reference times 0 < T <= t_max."""
+        use = (ref[:, 0] > 0) & (ref[:, 0] <= t_max * (1 + 1e-9))
+        if len(history) < 2 or not use.any():
+            return {}
+        z = np.interp(ref[use, 0], history[:, 0], history[:, 1])
+        rel = (z - ref[use, 1]) / ref[use, 1]
+        return {"max": float(np.max(np.abs(rel))), "rms": float(np.sqrt(np.mean(rel ** 2))),
+                "points": [[float(a), float(b), float(c)]
+                           for a, b, c in zip(ref[use, 0], ref[use, 1], z)]}
+
+    def metrics(self, sim) -> dict:
+        st = sim.model.state
+        arr = st.to_numpy(["x", "rho", "m", "kind"])
+        fl = arr["kind"] == FLUID
+        out = {"front_final": self.front(arr["x"], arr["kind"]),
+               "mass_error": float(abs(arr["m"][fl].sum() / self.fluid_mass0 - 1.0)),
+               "density_variation": float(np.max(np.abs(arr["rho"][fl] / sim.model.eos.rho0
+                                                        - 1.0)))}
+        hist = np.array(getattr(self, "_front", []), dtype=float).reshape(-1, 2)
+        if len(hist) and hist[-1, 0] < sim.time * self.time_scale() - 1e-12:
+            hist = np.vstack([hist, [sim.time * self.time_scale(), out["front_final"]]])
+        T_end = sim.time * self.time_scale()
+        mm = self.compare(hist, MARTIN_MOYCE, T_end)
+        if mm:
+            out["surge_front_error"] = mm["max"]
+            out["surge_front_rms"] = mm["rms"]
+            out["front_at_reference"] = mm["points"]
+        ko = self.compare(hist, KOSHIZUKA_OKA, T_end)
+        if ko:
+            out["surge_front_error_ko"] = ko["max"]
+            out["surge_front_rms_ko"] = ko["rms"]
+        out["surge_front"] = hist.tolist()
+        return out

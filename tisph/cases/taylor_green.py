@@ -9,8 +9,33 @@ Metrics:
   analytic 16π²/Re (least squares on ln E(t) over the whole run).
 - ``l2_error``: RMS velocity error at t_end over the analytic peak speed U e^{b t_end}.
 
-Default start: a regular lattice with the exact initial pressure, a small background pressure
-and particle shifting, which keep the lattice from degrading after t ≈ 0.1.
+Default (what is used and why; measured at the default 50 x 50, Re = 100, c_s = 10 U,
+t_end = 1, f32, Wendland C2; decay_rate_error / l2_error):
+- particle shifting (``physics/shifting.py``, coefficient 0.5) against the lattice
+  degrading at the stagnation points after t ≈ 0.1: without it 0.339 / 0.192;
+- no background pressure in the equation of state (0.05 ρ0 c² adds a spurious force on a
+  disordered arrangement and dissipates: 1.39 / 0.51 with it, old default);
+- δ-SPH density diffusion (off: 0.005 / 0.011, twice the velocity noise);
+- the volume constraint (``physics/volume.py``): with the continuity equation the mean
+  density creeps up ~2 % by t = 1 on a rearranging particle set, a uniform pressure
+  offset 0.02 ρ0 c² that acts as a background pressure. This was the main error left once
+  shifting was on: off 0.013 / 0.012 (and 0.226 / 0.138 with the lattice-calibrated
+  Morris term at h = 1.3 Δx, lattice start);
+- Morris viscosity renormalised on the actual arrangement
+  (``physics/renormalised_viscosity.py``): the lattice-calibrated Cleary term is 24 % too
+  viscous once the lattice has broken up (0.38 / 0.20 with everything else of the old
+  default fixed), the lattice-calibrated Morris term with η² = 0.01 h² is 2 % off
+  (0.022 / 0.013) and that error does not fall with resolution;
+- h = 1.6 Δx (at 1.3 Δx the errors are as small at 50 x 50, 0.003 / 0.006, but stop
+  falling with resolution: l2 1.5 %, 0.7 %, 0.6 % at 25, 50, 100);
+- a start lattice displaced at random by up to 0.2 Δx (seeded), which breaks the lattice
+  symmetry at once instead of at t ≈ 0.15 (perturbation=0: 0.0004 / 0.009).
+Result: 0.0041 / 0.0045 at 50 x 50; 0.0089 / 0.0125 at 25, 0.0016 / 0.0016 at 100
+(observed order ~1.2 in the decay rate and ~1.4 in l2).
+
+Alternatives kept as options: the transport-velocity formulation (Adami, Hu & Adams 2013;
+``transport_velocity=on shifting=off``: 0.0061 / 0.0058; with summation density
+``density=summation``: 0.021 / 0.034, the summation density is noisier).
 """
 
 from __future__ import annotations
@@ -19,11 +44,15 @@ import math
 
 import numpy as np
 
+from ..errors import UserError
 from ..fields.state import FLUID
 from ..params import Param
 from ..physics.continuity import ContinuityEquation
 from ..physics.density_diffusion import DensityDiffusion
+from ..physics.momentum import MorrisViscosity
+from ..physics.renormalised_viscosity import RenormalisedMorrisViscosity
 from ..physics.transport_velocity import SummationDensityEOS, TransportVelocity
+from ..physics.volume import VolumeConstraint
 from ..simulation import Callback, IterationInterval
 from .base import Scene, as_domain, lattice, particle_arrays
 
@@ -35,20 +64,25 @@ class TaylorGreen(Scene):
     parameters = {
         "re": Param(100.0, "Reynolds number U L / nu", min=0.0, min_exclusive=True),
         "resolution": Param(50, "particles along the box side", "int", min=8, max=4000),
-        "perturbation": Param(0.0, "random start displacement, fraction of dx", min=0.0,
+        "perturbation": Param(0.2, "random start displacement, fraction of dx", min=0.0,
                               max=0.5),
         "energy_every": Param(10, "kinetic-energy sampling interval in steps", "int", min=1),
-        "transport_velocity": Param(False, "transport-velocity formulation (Adami 2013)",
-                                    "onoff"),
+        "transport_velocity": Param(False, "transport-velocity formulation (Adami 2013); "
+                                    "use with shifting=off", "onoff"),
         "transport_pressure": Param(1.0, "background pressure of the transport velocity, in "
                                     "units of rho0 c_s^2", min=0.0, max=10.0),
         "transport_stress": Param(True, "extra stress A = rho v (v~ - v) of the transport "
                                   "velocity", "onoff"),
         "density": Param("continuity", "density: continuity equation or summation",
                          "choice", ("continuity", "summation")),
+        "viscosity_renormalise": Param(True, "Morris viscosity divided by its second moment "
+                                       "on the actual arrangement", "onoff"),
+        "volume_constraint": Param(True, "keep the total particle volume sum m/rho fixed "
+                                   "(continuity density)", "onoff"),
     }
-    defaults_override = {"background_pressure": 0.05, "shifting": True,
-                         "density_diffusion": False}
+    defaults_override = {"background_pressure": 0.0, "shifting": True,
+                         "density_diffusion": True, "viscosity": "morris",
+                         "h_ratio": 1.6}
     metrics_doc = {
         "decay_rate_error": "relative error of the fitted KE decay rate vs 16 pi^2/Re",
         "l2_error": "RMS velocity error at t_end / analytic peak speed",
@@ -56,6 +90,11 @@ class TaylorGreen(Scene):
     }
     t_end_default = 1.0
     reference_velocity = 1.0
+
+    def validate(self) -> None:
+        if self.params["transport_velocity"] and self.params["shifting"]:
+            raise UserError("taylor-green: transport_velocity and shifting both regularise "
+                            "the particles; set shifting=off with transport_velocity=on")
 
     def exact(self, x: np.ndarray, t: float):
         b = -8.0 * math.pi ** 2 / self.params["re"]
@@ -92,7 +131,12 @@ class TaylorGreen(Scene):
             extra.append(TransportVelocity(p["transport_pressure"] * eos.rho0 * eos.c0 ** 2,
                                            stress=p["transport_stress"],
                                            ale_density=not summation))
+        if p["volume_constraint"] and not summation:
+            extra.append(VolumeConstraint())
         effects = self.fluid_effects(nu, None, extra=extra)
+        if p["viscosity"] == "morris" and p["viscosity_renormalise"]:
+            effects = [RenormalisedMorrisViscosity(nu, p["eta2"])
+                       if isinstance(e, MorrisViscosity) else e for e in effects]
         if summation:
             effects = [e for e in effects
                        if not isinstance(e, (ContinuityEquation, DensityDiffusion))]

@@ -13,8 +13,8 @@ Nothing that is not enabled is allocated, compiled or run.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 # points of the step where passes run, in this order
 STAGES = ("post_drift", "pre_rates", "post_rates", "post_step")

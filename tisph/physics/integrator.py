@@ -23,6 +23,7 @@ with C_cfl = 0.25, C_f = 0.25, C_ν = 0.125 by default.
 
 
 import math
+import sys
 
 import taichi as ti
 
@@ -87,12 +88,35 @@ class KickDriftKick:
         return {"v_max": float(r[0]), "a_max": float(r[1]), "nu_t_max": float(r[2])}
 
 
+# Largest acoustic Courant number (c Δt/h) the cap allows. The (ρ, v) pairing is stable for
+# ω Δt < 2; measured with the limiter off: the BFS (default resolution, 3 time units) ran at
+# CFL 1.5 and blew up at 2.0, Poiseuille ran at 1.2. The cap leaves a margin below that; the
+# default 0.25 is chosen for time accuracy, not stability.
+CFL_STABLE_MAX = 1.0
+
+
 class TimeStepLimiter:
-    """Chooses Δt from the criteria above; remembers which one limited it."""
+    """Chooses Δt from the criteria above; remembers which one limited it.
+
+    A requested Courant number above ``CFL_STABLE_MAX`` is capped there — loudly (a warning
+    and ``cfl_capped`` in the summary) — unless the limiter is off (``dt_limiter=off``), the
+    switch that lets a user (or a test) drive the scheme past its limit on purpose."""
 
     def __init__(self, model, cfl: float = 0.25, force: float = 0.25, viscous: float = 0.125,
                  fixed_dt: float | None = None, limiter: bool = True):
         self.model = model
+        self.requested_cfl = cfl
+        self.cfl_capped = False
+        if limiter and cfl > CFL_STABLE_MAX:
+            import warnings
+
+            warnings.warn(f"requested cfl={cfl} is above this scheme's stable limit "
+                          f"{CFL_STABLE_MAX}; using {CFL_STABLE_MAX} (dt_limiter=off to force)",
+                          stacklevel=2)
+            print(f"tisph: warning: cfl={cfl} is above the stable limit {CFL_STABLE_MAX}; "
+                  f"using {CFL_STABLE_MAX} (set dt_limiter=off to force it)", file=sys.stderr)
+            cfl = CFL_STABLE_MAX
+            self.cfl_capped = True
         self.c = {"cfl": cfl, "force": force, "viscous": viscous}
         self.fixed_dt = fixed_dt
         self.limiter = limiter

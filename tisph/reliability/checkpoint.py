@@ -24,7 +24,7 @@ CHECKPOINT = "checkpoint.h5"
 def _stateful(sim):
     """(key, object) pairs whose state_dict goes into the checkpoint."""
     out = []
-    for k, cb in enumerate(sim.callbacks):
+    for cb in sim.callbacks:
         if cb.name in ("checkpoint", "progress"):
             continue
         for tag, obj in (("func", cb.func), ("schedule", cb.schedule)):
@@ -73,7 +73,7 @@ def write_checkpoint(path, sim, scene) -> None:
             f.attrs["iteration"] = sim.iteration
             f.attrs["dt"] = model.dt
             f.attrs["particle_steps"] = sim.particle_steps
-            f.attrs["wall_seconds"] = sim.wall_seconds
+            f.attrs["wall_seconds"] = sim.elapsed
             f.attrs["version"] = __version__
             f.attrs["scene"] = scene.name
             f.attrs["params"] = json.dumps(scene.params, default=str)
@@ -115,7 +115,7 @@ def read_checkpoint(path) -> dict:
                    "attrs": {k: (v.decode() if isinstance(v, bytes) else v)
                              for k, v in f.attrs.items()},
                    "objects": {}}
-            for name, sub in f["objects"].items():
+            for sub in f["objects"].values():
                 d = json.loads(sub.attrs["json"])
                 for k in sub.keys():
                     d[k] = sub[k][()]
