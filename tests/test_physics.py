@@ -206,3 +206,89 @@ def test_wall_function_force_integrates_to_shear_stress():
     force = np.sum((m.state.m.to_numpy() * m.state.acc.to_numpy()[:, 0])[k == FLUID])
     assert abs(force + tau_w * 1.0) < 0.02 * tau_w
     assert wall_kernel_moment(m.kernel, dx, nl) > 0
+
+
+def test_density_diffusion_is_a_laplacian():
+    """δ-SPH term for ρ = 1 + ε x² (interior of a lattice): 2 δ h c0 · ε · 2 λ_M-like factor.
+    Compared with the same sum evaluated by hand in numpy (brute force), to 0.5 %, and zero
+    for a linear density."""
+    eps = 0.01
+    dd = DensityDiffusion(0.1)
+    m = lattice_model(30, [dd], rho=lambda x: 1.0 + eps * x[:, 0] ** 2,
+                      extra={"m": None})
+    x, sel = interior(m)
+    d = m.state.drho.to_numpy()
+    rho = m.state.rho.to_numpy().astype(float)
+    mass = m.state.m.to_numpy().astype(float)
+    k = m.kernel
+    coef = 2 * 0.1 * k.h * 10.0
+    for i in np.nonzero(sel)[0][:20]:
+        xij = x[i] - x
+        r = np.linalg.norm(xij, axis=1)
+        q = r / k.h
+        dwdr = -5.0 * k.sigma * q * np.maximum(0, 1 - q / 2) ** 3 / k.h
+        gw = (dwdr / np.maximum(r, 1e-12))[:, None] * xij
+        want = np.sum(coef * (rho[i] - rho) * np.sum(xij * gw, 1) / (r * r + 0.01 * k.h ** 2)
+                      * mass / rho)
+        assert abs(d[i] - want) < 5e-3 * abs(want) + 1e-7
+    assert np.all(d[sel] > 0)  # a minimum of ρ diffuses upwards everywhere: ∇²ρ = 2ε > 0
+    quad = float(np.median(d[sel]))
+    m = lattice_model(30, [DensityDiffusion(0.1)], rho=lambda x: 1.0 + eps * x[:, 0])
+    _, sel = interior(m)
+    assert np.max(np.abs(m.state.drho.to_numpy()[sel])) < 0.03 * quad  # O(ε²) residual
+
+
+def test_repulsive_wall_force_by_hand():
+    """Monaghan (1994) LJ force of one wall particle at distance r0/2: D (2^12 − 2^4)/r."""
+    from tisph.physics.walls import RepulsiveWall
+
+    dx = 0.1
+    x = np.array([[0.5, 0.5], [0.5, 0.45]])
+    parts = {"x": x, "v": np.zeros((2, 2)), "rho": np.ones(2), "m": np.full(2, dx * dx),
+             "kind": np.array([FLUID, WALL], np.int32), "p": np.zeros(2)}
+    wall = RepulsiveWall(2.0, dx)
+    spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx, domain=Domain([0, 0], [1, 1], [False, False]),
+                     particles=parts, eos=TaitEOS(1.0, 10.0), effects=[], wall=wall)
+    m = Model(spec)
+    m.prime()
+    k = m.state.kind.to_numpy()
+    a = m.state.acc.to_numpy()[k == FLUID][0]
+    r = 0.05
+    assert abs(a[1] - 2.0 * (2 ** 12 - 2 ** 4) / r) < 1e-3 * 2.0 * (2 ** 12 - 2 ** 4) / r
+    assert abs(a[0]) < 1e-3
+
+
+def test_generalised_wall_holds_a_hydrostatic_column():
+    """Adami walls with the hydrostatic correction: next to the floor a resting column feels
+    the same residual acceleration as in its interior (the lattice gradient factor, ~6 % of
+    g here, measured), within 2 % of g: the wall adds little error of its own."""
+    from tisph.physics.momentum import BodyForce
+    from tisph.physics.walls import GeneralisedWall
+
+    n, nl, g = 20, 3, 1.0
+    dx = 1.0 / n
+    eos = TaitEOS(1.0, 10.0)
+    fluid = lattice([0, 0], [1, 1], dx)
+    wall = lattice([0, -nl * dx], [1, 0], dx)
+    x = np.concatenate([fluid, wall])
+    N = len(x)
+    kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
+    p = np.where(kind == FLUID, g * (1.0 - x[:, 1]), 0.0)
+    rho = np.where(kind == FLUID, (p / eos.b + 1.0) ** (1 / 7.0), 1.0)
+    parts = {"x": x, "v": np.zeros((N, 2)), "rho": rho, "m": np.full(N, dx * dx), "p": p,
+             "kind": kind.astype(np.int32)}  # uniform masses, as every scene builds them
+    spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx,
+                     domain=Domain([0, -nl * dx], [1, 1.5], [True, False]), particles=parts,
+                     eos=eos, effects=[ContinuityEquation(), PressureGradient(),
+                                       BodyForce([0.0, -g])],
+                     wall=GeneralisedWall([0.0, -g]))
+    m = Model(spec)
+    m.prime()
+    xs = m.state.x.to_numpy()
+    k = m.state.kind.to_numpy()
+    a = m.state.acc.to_numpy()
+    near_floor = (k == FLUID) & (xs[:, 1] < 3 * dx)
+    inner = (k == FLUID) & (xs[:, 1] > 6 * dx) & (xs[:, 1] < 0.6)
+    ref = float(np.mean(a[inner, 1]))
+    assert abs(ref) < 0.07 * g
+    assert np.max(np.abs(a[near_floor, 1] - ref)) < 0.02 * g  # measured 1.3 %

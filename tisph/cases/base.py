@@ -106,12 +106,45 @@ class Scene:
         return None
 
     def set_resolution(self, resolution: float | None, particles: str | None) -> None:
+        """``--resolution R`` sets the scene's ``resolution``; ``--particles N`` picks the
+        resolution whose particle count (walls included) is closest to N."""
         if particles is not None:
-            raise UserError(f"scene {self.name} takes --resolution, not --particles")
+            target = parse_particle_count(particles)
+            self.params["resolution"] = self.resolution_for(target)
+            self.validate()
+            return
         if resolution is not None:
-            if resolution <= 0:
-                raise UserError(f"--resolution must be positive, got {resolution}")
-            self.params["resolution"] = int(resolution)
+            if resolution <= 0 or int(resolution) != resolution:
+                raise UserError(f"--resolution must be a positive integer, got {resolution}")
+            spec = self.all_parameters()["resolution"]
+            self.params["resolution"] = spec.parse("resolution", int(resolution))
+            self.validate()
+
+    def particle_count(self) -> int:
+        return len(self.build().particles["x"])
+
+    def resolution_for(self, target: int) -> int:
+        """Bisection on the (monotone) particle count over the allowed resolutions."""
+        spec = self.all_parameters()["resolution"]
+        lo, hi = int(spec.min or 4), int(spec.max or 4000)
+        keep = self.params["resolution"]
+
+        def count(r):
+            self.params["resolution"] = r
+            return self.particle_count()
+
+        try:
+            if count(lo) >= target:
+                return lo
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if count(mid) < target:
+                    lo = mid
+                else:
+                    hi = mid
+            return lo if abs(count(lo) - target) <= abs(count(hi) - target) else hi
+        finally:
+            self.params["resolution"] = keep
 
     # --- shared assembly
     def spacing_and_h(self, length: float, resolution: int) -> tuple[float, float]:
@@ -157,6 +190,19 @@ class Scene:
                          eos=eos, effects=effects, kernel=p["kernel"], wall=wall,
                          turbulence=turbulence, dt=self.dt_params(), reorder=p["reorder"],
                          skin=p["skin"])
+
+
+def parse_particle_count(text) -> int:
+    """``40k``, ``1.5M``, ``20000`` → an integer particle count (UserError otherwise)."""
+    key = str(text).strip().lower()
+    mult = {"k": 1000, "m": 1000000}.get(key[-1:], 1)
+    try:
+        n = int(float(key[:-1] if mult > 1 else key) * mult)
+    except ValueError:
+        raise UserError(f"--particles {text}: give a count such as 20000, 40k or 1.5M") from None
+    if n < 100:
+        raise UserError(f"--particles {text}: too few particles (at least 100)")
+    return n
 
 
 # ------------------------------------------------------------------ geometry helpers

@@ -130,36 +130,16 @@ class BackwardFacingStep(Scene):
                             "average over a window that ends after it starts")
 
     def set_resolution(self, resolution, particles) -> None:
-        if particles is not None:
-            key = str(particles).lower()
-            if key in PRESETS:
-                target = PRESETS[key]
-            else:
-                try:
-                    target = int(float(key.rstrip("k")) * (1000 if key.endswith("k") else 1))
-                except ValueError:
-                    raise UserError(f"--particles {particles}: use 40k, 160k, 360k or a "
-                                    "number") from None
-            if target < 500:
-                raise UserError(f"--particles {particles}: too few particles (>= 500)")
-            self.params["resolution"] = self.resolution_for(target)
-            self.target_particles = target
+        """``--particles 40k|160k|360k`` are the paper's N = 40,062 / 160,122 / 360,482."""
+        if particles is not None and str(particles).lower() in PRESETS:
+            self.target_particles = PRESETS[str(particles).lower()]
+            self.params["resolution"] = self.resolution_for(self.target_particles)
             self.validate()
             return
-        super().set_resolution(resolution, None)
-        self.validate()
+        super().set_resolution(resolution, particles)
 
-    def resolution_for(self, target: int) -> int:
-        best, err = None, None
-        for r in range(6, 3000):
-            self.params["resolution"] = r
-            n = len(self.geometry()[0])
-            e = abs(n - target)
-            if err is None or e < err:
-                best, err = r, e
-            if n > target:
-                break
-        return best
+    def particle_count(self) -> int:
+        return len(self.geometry()[0])
 
     def fluid_boxes(self):
         p = self.params
