@@ -9,33 +9,35 @@ Metrics:
   analytic 16π²/Re (least squares on ln E(t) over the whole run).
 - ``l2_error``: RMS velocity error at t_end over the analytic peak speed U e^{b t_end}.
 
-Default (what is used and why; measured at the default 50 x 50, Re = 100, c_s = 10 U,
-t_end = 1, f32, Wendland C2; decay_rate_error / l2_error):
+Default (what is used and why). Figures are decay_rate_error / l2_error measured at the
+default 50 x 50, Re = 100, c_s = 10 U, t_end = 1, f32, with one ingredient changed:
 - particle shifting (``physics/shifting.py``, coefficient 0.5) against the lattice
-  degrading at the stagnation points after t ≈ 0.1: without it 0.339 / 0.192;
-- no background pressure in the equation of state (0.05 ρ0 c² adds a spurious force on a
-  disordered arrangement and dissipates: 1.39 / 0.51 with it, old default);
-- δ-SPH density diffusion (off: 0.005 / 0.011, twice the velocity noise);
-- the volume constraint (``physics/volume.py``): with the continuity equation the mean
-  density creeps up ~2 % by t = 1 on a rearranging particle set, a uniform pressure
-  offset 0.02 ρ0 c² that acts as a background pressure. This was the main error left once
-  shifting was on: off 0.013 / 0.012 (and 0.226 / 0.138 with the lattice-calibrated
-  Morris term at h = 1.3 Δx, lattice start);
-- Morris viscosity renormalised on the actual arrangement
-  (``physics/renormalised_viscosity.py``): the lattice-calibrated Cleary term is 24 % too
-  viscous once the lattice has broken up (0.38 / 0.20 with everything else of the old
-  default fixed), the lattice-calibrated Morris term with η² = 0.01 h² is 2 % off
-  (0.022 / 0.013) and that error does not fall with resolution;
-- h = 1.6 Δx (at 1.3 Δx the errors are as small at 50 x 50, 0.003 / 0.006, but stop
-  falling with resolution: l2 1.5 %, 0.7 %, 0.6 % at 25, 50, 100);
+  degrading at the stagnation points after t ≈ 0.1. Off: 0.339 / 0.192.
+- the volume constraint (``physics/volume.py``). With the continuity equation the mean
+  density creeps up by 0.7 % by t = 1 on a rearranging particle set (2 % at h = 1.3 Δx), a
+  uniform pressure offset that acts as a background pressure in the momentum equation. This
+  was the main error left once shifting was on. Off: 0.013 / 0.012 (0.226 / 0.138 with the
+  other settings of the old default).
+- no background pressure in the equation of state: a constant p_b adds the force
+  p_b Σ m (1/ρ_a² + 1/ρ_b²) ∇W to every particle of a disordered arrangement, which
+  dissipates. 0.05 ρ0 c² (the old default): 0.171 / 0.101.
+- the Morris viscosity renormalised on the particles' actual arrangement
+  (``physics/renormalised_viscosity.py``). Calibrating on the start lattice is wrong once
+  shifting has broken it up: the Cleary term calibrated that way gives 0.054 / 0.033, the
+  Morris term calibrated that way with η² = 0.01 h² gives 0.020 / 0.012, and neither error
+  falls with resolution.
+- δ-SPH density diffusion. Off: 0.005 / 0.011 (twice the velocity noise).
+- h = 1.6 Δx. At 1.3 Δx: 0.0025 / 0.0058, but l2 falls more slowly with resolution
+  (1.6 %, 0.58 %, 0.40 % at 25, 50, 100, against 1.25 %, 0.45 %, 0.16 % at 1.6 Δx).
 - a start lattice displaced at random by up to 0.2 Δx (seeded), which breaks the lattice
-  symmetry at once instead of at t ≈ 0.15 (perturbation=0: 0.0004 / 0.009).
-Result: 0.0041 / 0.0045 at 50 x 50; 0.0089 / 0.0125 at 25, 0.0016 / 0.0016 at 100
-(observed order ~1.2 in the decay rate and ~1.4 in l2).
+  symmetry at once rather than at t ≈ 0.15. perturbation=0: 0.0004 / 0.009.
+Result: 0.0041 / 0.0045 at 50 x 50, 0.0089 / 0.0125 at 25 x 25 and 0.0016 / 0.0016 at
+100 x 100 (observed order about 1.2 for the decay rate and 1.5 for l2).
 
-Alternatives kept as options: the transport-velocity formulation (Adami, Hu & Adams 2013;
-``transport_velocity=on shifting=off``: 0.0061 / 0.0058; with summation density
-``density=summation``: 0.021 / 0.034, the summation density is noisier).
+Alternatives kept as options: the transport-velocity formulation (Adami, Hu & Adams 2013,
+``physics/transport_velocity.py``; ``transport_velocity=on shifting=off``) gives
+0.0061 / 0.0058. With summation density instead (``density=summation``) it gives
+0.021 / 0.034, because the summation density is noisier.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ and the summation density it is used with.
 
 Particles are advected with a transport velocity ṽ instead of their momentum velocity v:
 
-    ṽ_a = v_a + Δt/2 · ã_a,      ã_a = −(p_b/m_a) Σ_b (V_a² + V_b²) ∇_a W_ab       (eq. 13-14)
+    ṽ_a = v_a + Δt/2 · ã_a,      ã_a = −(p_b/m_a) Σ_b (V_a² + V_b²) ∇_a W_ab
 
 with V = m/ρ the particle volume and p_b a constant background pressure. ã is the
 acceleration a uniform pressure p_b would exert; it vanishes on a uniform particle
@@ -13,9 +13,9 @@ background pressure in the equation of state does the same, but adds a spurious 
 p_b Σ (1/ρ_a² + 1/ρ_b²) m ∇W to every particle of a disordered arrangement, which dissipates
 the flow: measured on Taylor-Green, see ``cases/taylor_green.py``).
 
-Moving with ṽ, the momentum equation gains the divergence of A = ρ v ⊗ (ṽ − v) (eq. 8):
+Moving with ṽ, the momentum equation gains the divergence of A = ρ v ⊗ (ṽ − v):
 
-    dv_a/dt += (1/m_a) Σ_b (V_a² + V_b²) · ½ (A_a + A_b) · ∇_a W_ab                  (eq. 16)
+    dv_a/dt += (1/m_a) Σ_b (V_a² + V_b²) · ½ (A_a + A_b) · ∇_a W_ab
 
 In this code's kick-drift-kick scheme (``integrator.py``) the drift moves particles by
 Δt v^{n+½}; the transport correction adds Δt (ṽ − v) = ½ Δt² ã^n in a ``post_drift`` pass,
@@ -27,8 +27,11 @@ transport motion (ALE form, dρ/dt following ṽ = −ρ ∇·v + (ṽ − v)·�
 
     dρ_a/dt += (ṽ_a − v_a) · Σ_b (ρ_b − ρ_a) ∇_a W_ab V_b
 
-:class:`SummationDensityEOS` instead sets ρ_a = m_a Σ_b W_ab (self term included, eq. 10 of
-Adami 2013 up to the lattice normalisation below) before the pressure is evaluated, which is
+(the continuity equation then needs ``volume.VolumeConstraint`` in a closed domain: its mean
+drifts, see there).
+
+:class:`SummationDensityEOS` instead sets ρ_a = m_a Σ_b W_ab (self term included, up to the
+lattice normalisation below) before the pressure is evaluated, which is
 what Adami et al. use.
 """
 
@@ -109,9 +112,9 @@ class TransportVelocity(Effect):
     def passes(self):
         return [
             Pass("transport_drift", "post_drift", lambda model, dt: self._drift(dt),
-                 "x += dt (v~ - v) = dt^2/2 a~ (transport velocity, Adami 2013 eq. 13)"),
+                 "x += dt (v~ - v) = dt^2/2 a~ (transport velocity, Adami 2013)"),
             Pass("transport_background", "post_rates", lambda model, dt: self._background(),
-                 "a~ = -p_b/m_a sum (V_a^2 + V_b^2) grad W (Adami 2013 eq. 14)"),
+                 "a~ = -p_b/m_a sum (V_a^2 + V_b^2) grad W (Adami 2013)"),
         ]
 
     # ------------------------------------------------------------ pair terms
