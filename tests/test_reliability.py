@@ -161,6 +161,13 @@ def test_bfs_with_buffers_killed_and_resumed(tmp_path):
     sb = json.loads((run / "summary.json").read_text())
     assert sa["reattachment_length"] == pytest.approx(sb["reattachment_length"], abs=1e-9)
     assert sa["mass_in"] == sb["mass_in"] and sa["mass_out"] == sb["mass_out"]
+    # `analyze` recomputes the same analysis from the saved mean field
+    r = tisph("analyze", str(ref))
+    assert r.returncode == 0, r.stderr
+    an = json.loads((ref / "analysis.json").read_text())
+    assert an["reattachment_length"] == pytest.approx(sa["reattachment_length"], abs=1e-9)
+    assert an["mass_flux_balance"] == pytest.approx(sa["mass_flux_balance"], abs=1e-12)
+    assert (ref / "streamlines.png").exists() and (ref / "profiles.csv").exists()
 
 
 def test_resume_refuses_changed_parameters(tmp_path):
