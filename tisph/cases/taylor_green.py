@@ -167,10 +167,14 @@ class TaylorGreen(Scene):
             out["decay_rate_exact"] = rate_exact
             out["decay_rate_error"] = float(abs(-slope - rate_exact) / rate_exact)
         st = sim.model.state
-        x = st.x.to_numpy()
-        v = st.v.to_numpy()
-        ve, _ = self.exact(x, sim.time)
-        peak = math.exp(-8.0 * math.pi ** 2 / re * sim.time)
-        out["l2_error"] = float(np.sqrt(np.mean(np.sum((v - ve) ** 2, axis=1))) / peak)
+        out.update(self.metrics_from_arrays({"x": st.x.to_numpy(), "v": st.v.to_numpy()},
+                                            sim.time))
         out["kinetic_energy_history"] = e.tolist()
         return out
+
+    def metrics_from_arrays(self, arrays: dict, t: float) -> dict:
+        """``l2_error`` of a saved state (what ``tisph analyze`` recomputes)."""
+        ve, _ = self.exact(arrays["x"], t)
+        peak = math.exp(-8.0 * math.pi ** 2 / self.params["re"] * t)
+        err = np.sqrt(np.mean(np.sum((arrays["v"] - ve) ** 2, axis=1))) / peak
+        return {"l2_error": float(err)}
