@@ -2,11 +2,16 @@
 
 Geometry (non-dimensional, L = U = 1, ρ0 = 1, ν = U L/Re): fluid on a square lattice filling
 [0, 1]², surrounded by ``wall_layers`` (at least ⌈2h/dx⌉) layers of generalised wall particles
-(Adami, Hu & Adams 2012). The lid is the wall particles above y = 1 with 0 < x < 1; they stay
-in place but carry the prescribed velocity v = (U, 0), which enters the no-slip ghost velocity
-2 v_w − ṽ_f of the viscous term. The four corner blocks of wall particles are at rest, so the
-two singular corners where the lid meets the side walls see a velocity jump from U to 0
-between neighbouring wall particles, as in the continuum problem.
+(Adami, Hu & Adams 2012). The lid is every wall particle above y = 1, the two corner blocks
+included; the lid particles stay in place but carry the prescribed velocity v = (U, 0), which
+enters the continuity equation and the no-slip ghost velocity 2 v_w − ṽ_f of the viscous term.
+Why the corner blocks move with the lid: with a lid only over 0 < x < 1 the wall velocity
+jumps from 0 to U along the lid line at x = 0 and x = 1, and the continuity sum sees that jump
+as a sink (top-left) and a source (top-right) of fluid; the top-left corner then decompresses
+by ~2 % within 0.1 lid times and sucks its particles through the lid (measured: a particle
+past the first lid row by t = 0.16 at 20 particles per side, by t = 0.3 at 40; a background
+pressure of 0.01 or 0.05 ρ0 c_s² does not prevent it). Moving the corner blocks puts
+the velocity jump on the side walls, tangential to them, where it only shears.
 
 Effects: continuity, Tait EOS with c_s = 10 U (``cs_factor``), δ-SPH density diffusion,
 symmetric pressure gradient, Morris viscosity (``viscosity=cleary`` for the paper's form).
@@ -16,17 +21,22 @@ Reference: Ghia, Ghia & Shin 1982, J. Comput. Phys. 48:387-411, Tables I and II
 (u on the vertical centre-line x = 0.5, v on the horizontal centre-line y = 0.5, at
 Re = 100 and 1000; ``../shared/notes/references.md``).
 
-Metrics (at t_end, the flow having reached its steady state):
+Metrics, of the centre-line profiles sampled every ``history_every`` lid times and averaged
+over the last ``average_window`` lid times of the run (the steady state; the average removes
+the particle noise of a single snapshot, which moves the error by ±0.01 from sample to sample
+at 40 particles per side):
 - ``u_centreline_error``: max over Ghia's interior points (0 < y < 1) of |u_sph − u_ghia|/U
   on x = 0.5;
 - ``v_centreline_error``: the same for v on y = 0.5 (0 < x < 1);
-- ``max_centreline_error``: the larger of the two.
+- ``max_centreline_error``: the larger of the two (``max_centreline_error_instant``: the same
+  of the profile at t_end alone; ``error_history``: (t, error) of every sample).
 The end points of Ghia's tables lie on the walls, where the velocity is the boundary condition;
 they are left out. The SPH velocity at a point is the Shepard-normalised kernel interpolation
 Σ_b V_b v_b W(x − x_b)/Σ_b V_b W(x − x_b), V_b = m_b/ρ_b, over fluid particles and wall particles,
 a wall particle carrying its no-slip ghost velocity (the velocity the fluid sees in the
-viscous term; its prescribed velocity under ``wall=repulsive``). The sampled profiles are
-returned too (``u_centreline``, ``v_centreline``).
+viscous term; its prescribed velocity under ``wall=repulsive``). The sampled (averaged)
+profiles are returned too (``u_centreline``, ``v_centreline``). A resumed run averages only
+the samples taken after the resume.
 """
 
 from __future__ import annotations
@@ -65,6 +75,11 @@ GHIA_V = {
 }
 
 
+# Ghia's end points lie on the walls (the boundary condition): only the interior ones count
+_UI = (GHIA_Y > 0) & (GHIA_Y < 1)
+_VI = (GHIA_X > 0) & (GHIA_X < 1)
+
+
 def shepard_velocity(points: np.ndarray, x: np.ndarray, vel: np.ndarray, vol: np.ndarray,
                      kernel) -> np.ndarray:
     """Σ_b V_b v_b W(|p − x_b|) / Σ_b V_b W(|p − x_b|) at each point (numpy, host side)."""
@@ -89,19 +104,24 @@ class LidDrivenCavity(Scene):
         "resolution": Param(40, "particles along the cavity side", "int", min=8, max=4000),
         "lid_speed": Param(1.0, "lid speed U (the reference velocity)", min=0.0,
                            min_exclusive=True),
-        "history_every": Param(1.0, "sim time between centre-line error samples (0 = off)",
+        "history_every": Param(0.5, "sim time between centre-line velocity samples (0 = off)",
                                min=0.0),
+        "average_window": Param(5.0, "the errors are of the centre-line profiles averaged "
+                                "over the samples of the last this many lid times (0 = the "
+                                "instantaneous profile at t_end)", min=0.0),
     }
     # Morris's viscous form is the more accurate one on lattice-like shear flows
     defaults_override = {"viscosity": "morris"}
     metrics_doc = {
-        "max_centreline_error": "max of u_ and v_centreline_error (/ lid speed)",
+        "max_centreline_error": "max of u_ and v_centreline_error (/ lid speed), of the "
+                                "profiles averaged over the last average_window lid times",
         "u_centreline_error": "max |u - u_ghia| / U over Ghia's interior points on x = 0.5",
         "v_centreline_error": "max |v - v_ghia| / U over Ghia's interior points on y = 0.5",
         "u_centreline_rms": "RMS of u - u_ghia over the same points / U",
         "v_centreline_rms": "RMS of v - v_ghia over the same points / U",
+        "max_centreline_error_instant": "max_centreline_error of the profile at t_end alone",
         "density_variation": "max |rho/rho0 - 1| of the fluid at t_end",
-        "error_history": "(t, max_centreline_error) every history_every (steadiness check)",
+        "error_history": "(t, max_centreline_error) of every sample (steadiness check)",
     }
     t_end_default = 20.0
     snapshot_interval = 2.0
@@ -163,9 +183,9 @@ class LidDrivenCavity(Scene):
         return ([0.0, 0.0], [1.0, 1.0])
 
     # ------------------------------------------------------------------ metrics
-    def centreline_errors(self, arrays: dict, kernel) -> dict:
-        """Errors against Ghia's tables from host arrays x, v, rho, m, kind (and the wall
-        ghost velocity when present)."""
+    def sample(self, arrays: dict, kernel) -> tuple[np.ndarray, np.ndarray]:
+        """(u/U at Ghia's interior y on x = 0.5, v/U at Ghia's interior x on y = 0.5) from
+        host arrays x, v, rho, m, kind (and the wall ghost velocity when present)."""
         U = self.reference_velocity
         kind = arrays["kind"]
         use = (kind == FLUID) | (kind == WALL)
@@ -176,23 +196,23 @@ class LidDrivenCavity(Scene):
             vel[w] = arrays["wall_ghost_velocity"][w]
         vel = vel[use]
         vol = (arrays["m"] / arrays["rho"])[use].astype(float)
-        ui = (GHIA_Y > 0) & (GHIA_Y < 1)
-        vi = (GHIA_X > 0) & (GHIA_X < 1)
-        pu = np.stack([np.full(ui.sum(), 0.5), GHIA_Y[ui]], axis=1)
-        pv = np.stack([GHIA_X[vi], np.full(vi.sum(), 0.5)], axis=1)
+        pu = np.stack([np.full(_UI.sum(), 0.5), GHIA_Y[_UI]], axis=1)
+        pv = np.stack([GHIA_X[_VI], np.full(_VI.sum(), 0.5)], axis=1)
         u_s = shepard_velocity(pu, x, vel, vol, kernel)[:, 0] / U
         v_s = shepard_velocity(pv, x, vel, vol, kernel)[:, 1] / U
-        out = {"u_centreline": [[float(a), float(b)] for a, b in zip(GHIA_Y[ui], u_s)],
-               "v_centreline": [[float(a), float(b)] for a, b in zip(GHIA_X[vi], v_s)]}
+        return u_s, v_s
+
+    def errors(self, u_s: np.ndarray, v_s: np.ndarray) -> dict:
+        """Errors of sampled profiles against Ghia's tables (empty for another Re)."""
         re = self.ghia_re()
         if re is None:
-            return out
-        du = u_s - GHIA_U[re][ui]
-        dv = v_s - GHIA_V[re][vi]
-        out.update({"u_centreline_error": float(np.max(np.abs(du))),
-                    "v_centreline_error": float(np.max(np.abs(dv))),
-                    "u_centreline_rms": float(np.sqrt(np.mean(du ** 2))),
-                    "v_centreline_rms": float(np.sqrt(np.mean(dv ** 2)))})
+            return {}
+        du = u_s - GHIA_U[re][_UI]
+        dv = v_s - GHIA_V[re][_VI]
+        out = {"u_centreline_error": float(np.max(np.abs(du))),
+               "v_centreline_error": float(np.max(np.abs(dv))),
+               "u_centreline_rms": float(np.sqrt(np.mean(du ** 2))),
+               "v_centreline_rms": float(np.sqrt(np.mean(dv ** 2)))}
         out["max_centreline_error"] = max(out["u_centreline_error"],
                                           out["v_centreline_error"])
         return out
@@ -205,26 +225,42 @@ class LidDrivenCavity(Scene):
         return st.to_numpy(names)
 
     def callbacks(self, sim, out_dir):
-        self._history = []
+        self._samples = []
         every = self.params["history_every"]
-        if every <= 0 or self.ghia_re() is None:
+        if every <= 0:
             return []
         model = sim.model
 
         def record(sim):
-            e = self.centreline_errors(self._arrays(sim), model.kernel)
-            self._history.append((sim.time, e["max_centreline_error"]))
+            u_s, v_s = self.sample(self._arrays(sim), model.kernel)
+            self._samples.append((sim.time, u_s, v_s))
 
-        return [Callback(record, TimeInterval(every), name="centreline_error")]
+        return [Callback(record, TimeInterval(every), name="centreline_samples")]
 
     def metrics(self, sim) -> dict:
         arrays = self._arrays(sim)
-        out = self.centreline_errors(arrays, sim.model.kernel)
+        u_now, v_now = self.sample(arrays, sim.model.kernel)
+        samples = list(getattr(self, "_samples", []))
+        if not samples or samples[-1][0] < sim.time - 1e-9:
+            samples.append((sim.time, u_now, v_now))
+        window = self.params["average_window"]
+        recent = [s for s in samples if s[0] >= sim.time - window - 1e-9]
+        u_s = np.mean([s[1] for s in recent], axis=0)
+        v_s = np.mean([s[2] for s in recent], axis=0)
+        out = self.errors(u_s, v_s)
+        out["averaged_samples"] = len(recent)
+        out["averaged_from"] = float(recent[0][0])
+        now = self.errors(u_now, v_now)
+        if now:
+            out["max_centreline_error_instant"] = now["max_centreline_error"]
+            out["error_history"] = [[float(t), self.errors(u, v)["max_centreline_error"]]
+                                    for t, u, v in samples]
+        else:
+            out["note"] = (f"Re = {self.params['re']:g}: Ghia et al. tabulate Re 100 and 1000 "
+                           "only; no error reported")
+        out["u_centreline"] = [[float(a), float(b)] for a, b in zip(GHIA_Y[_UI], u_s)]
+        out["v_centreline"] = [[float(a), float(b)] for a, b in zip(GHIA_X[_VI], v_s)]
         fl = arrays["kind"] == FLUID
         out["density_variation"] = float(np.max(np.abs(arrays["rho"][fl] / sim.model.eos.rho0
                                                        - 1.0)))
-        if self.ghia_re() is None:
-            out["note"] = (f"Re = {self.params['re']:g}: Ghia et al. tabulate Re 100 and 1000 "
-                           "only; no error reported")
-        out["error_history"] = [list(map(float, r)) for r in getattr(self, "_history", [])]
         return out
