@@ -63,7 +63,8 @@ class DamBreak(Scene):
                             max=4000),
         "column_height": Param(2.0, "column height H / a (Martin & Moyce: 2)", min=0.25,
                                max=10.0),
-        "tank_length": Param(8.0, "tank length / a", min=1.5, max=100.0),
+        "tank_length": Param(8.0, "tank length / a (1: the column fills the tank, still "
+                             "water: a hydrostatic check of the walls)", min=1.0, max=100.0),
         "tank_height": Param(4.0, "tank wall height / a", min=0.5, max=100.0),
         "g": Param(1.0, "gravity (non-dimensional)", min=0.0, min_exclusive=True),
         "nu": Param(6.6e-5, "kinematic viscosity in units of sqrt(g a^3) (6.6e-5: water, "
@@ -91,8 +92,6 @@ class DamBreak(Scene):
 
     def validate(self):
         p = self.params
-        if p["tank_length"] <= 1.0 + 1e-9:
-            raise UserError("dam-break: tank_length must exceed the column width 1")
         if p["tank_height"] < p["column_height"]:
             raise UserError(f"dam-break: tank_height {p['tank_height']:g} is lower than the "
                             f"column ({p['column_height']:g})")
