@@ -80,6 +80,17 @@ class NeighbourSearch:
         return d
 
     @ti.func
+    def wrap(self, x):
+        """x brought back into [lo, hi) on the periodic axes (other axes unchanged)."""
+        y = x
+        for a in ti.static(range(self.dim)):
+            if ti.static(self.periodic[a]):
+                lo = self.lo[a]
+                L = self.length[a]
+                y[a] = lo + (x[a] - lo) - L * ti.floor((x[a] - lo) / L)
+        return y
+
+    @ti.func
     def cell_of(self, x):
         c = ti.Vector.zero(ti.i32, self.dim)
         for a in ti.static(range(self.dim)):

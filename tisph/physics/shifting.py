@@ -52,11 +52,7 @@ class ParticleShifting(Effect):
         for i in range(s.n):
             if s.kind[i] == FLUID:
                 x = s.x[i] + self.shift[i]
-                for a in ti.static(range(s.dim)):
-                    if ti.static(self.nbrs.periodic[a]):
-                        lo = self.nbrs.lo[a]
-                        L = self.nbrs.length[a]
-                        x[a] = lo + (x[a] - lo) - L * ti.floor((x[a] - lo) / L)
+                x = self.nbrs.wrap(x)
                 s.x[i] = x
 
     def passes(self):

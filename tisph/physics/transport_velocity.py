@@ -101,11 +101,7 @@ class TransportVelocity(Effect):
             if s.kind[i] == FLUID:
                 dv = 0.5 * dt * self.a_bg[i]
                 x = s.x[i] + dt * dv
-                for a in ti.static(range(s.dim)):
-                    if ti.static(self.nbrs.periodic[a]):
-                        lo = self.nbrs.lo[a]
-                        L = self.nbrs.length[a]
-                        x[a] = lo + (x[a] - lo) - L * ti.floor((x[a] - lo) / L)
+                x = self.nbrs.wrap(x)
                 s.x[i] = x
             self.dv[i] = dv
 
