@@ -292,3 +292,32 @@ def test_generalised_wall_holds_a_hydrostatic_column():
     ref = float(np.mean(a[inner, 1]))
     assert abs(ref) < 0.07 * g
     assert np.max(np.abs(a[near_floor, 1] - ref)) < 0.02 * g  # measured 1.3 %
+
+
+def test_three_dimensional_step_conserves_momentum():
+    """The same passes in 3D (dimension-generic kernels): a disordered periodic box keeps its
+    total momentum to round-off and its density near ρ0 over 50 steps."""
+    rng = np.random.default_rng(5)
+    n = 12
+    dx = 1.0 / n
+    x = lattice([0, 0, 0], [1, 1, 1], dx)
+    N = len(x)
+    parts = {"x": x, "v": rng.normal(0, 0.2, (N, 3)), "rho": np.ones(N),
+             "m": np.full(N, dx ** 3), "kind": np.full(N, FLUID, dtype=np.int32),
+             "p": np.zeros(N)}
+    eff = [ContinuityEquation(), DensityDiffusion(0.1), PressureGradient(),
+           ClearyViscosity(0.01)]
+    spec = ModelSpec(dim=3, dx=dx, h=1.3 * dx, domain=Domain([0, 0, 0], [1, 1, 1], [True] * 3),
+                     particles=parts, eos=TaitEOS(1.0, 10.0), effects=eff)
+    m = Model(spec)
+    m.prime()
+    assert abs(m.effects[-1].xi - 5.0 / lattice_viscosity_factor(m.kernel, dx, "cleary")) < 1e-9
+    mass = m.state.m.to_numpy()
+    p0 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
+    scale = np.sum(mass * np.linalg.norm(m.state.v.to_numpy(), axis=1))
+    for _ in range(50):
+        m.step(m.dt)
+        m.next_dt()
+    p1 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
+    assert np.max(np.abs(p1 - p0)) < 2e-5 * scale
+    assert np.max(np.abs(m.state.rho.to_numpy() - 1.0)) < 0.03

@@ -47,8 +47,8 @@ def ladder(scene: str, quick: bool) -> list[dict]:
         t_end = 2.0 if quick else 20.0
         var = [{"wall": "repulsive"}]
     elif scene == "bfs":
-        res = [9, 12, 15, 18] if quick else [18, 24, 30, 45]
-        t_end = 4.0 if quick else 40.0
+        res = [9, 12, 15, 18] if quick else [12, 18, 24, 30]
+        t_end = 4.0 if quick else 30.0
         var = [{"sps": False, "wall_function": False}, {"sps": False},
                {"wall_function": False}, {"wall": "repulsive"}, {"cs": 0.12}]
     else:
