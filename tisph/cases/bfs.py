@@ -56,6 +56,10 @@ class BackwardFacingStep(Scene):
         "inlet_profile": Param("power", "inlet velocity profile", "choice",
                                ("power", "parabolic", "uniform")),
         "power_law": Param(7.0, "exponent n of the u ~ y^(1/n) inlet profile", min=1.0),
+        "inflow_turbulence": Param(0.0, "RMS intensity of synthetic inflow turbulence "
+                                   "(fraction of U; 0 = none)", min=0.0, max=0.5),
+        "turbulence_length": Param(0.5, "largest wavelength of the inflow turbulence, in H1",
+                                   min=0.01, max=10.0),
         "ramp_time": Param(0.0, "inlet velocity ramp-up time (0: start at full speed from "
                            "the mass-consistent initial field)", min=0.0),
         "sps": Param(True, "Smagorinsky sub-particle-scale viscosity (eq. 6-7)", "onoff"),
@@ -265,7 +269,12 @@ class BackwardFacingStep(Scene):
                                           min_outflow_speed=p["min_outflow_speed"],
                                           park=park, outlet_density=p["outlet_density"],
                                           sponge_length=p["sponge_length"] * self.h_step,
-                                          sponge_rate=p["sponge_rate"])
+                                          sponge_rate=p["sponge_rate"],
+                                          inflow_turbulence=p["inflow_turbulence"],
+                                          turbulence_scales=(4 * dx, p["turbulence_length"]
+                                                             * (1.0 - self.h_step)),
+                                          u_ref=self.reference_velocity, seed=p["seed"],
+                                          wall_damping=p["power_law"])
         extra.append(self.open_boundary)
         effects = self.fluid_effects(nu, wall, None, extra)
         if p["wall_function"]:

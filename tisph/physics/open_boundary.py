@@ -16,6 +16,9 @@
   floored at ``min_outflow_speed`` so nothing stalls there.
   Past x_out + L it is parked as SPARE.
 - A FLUID particle that drifts back upstream of x_in rejoins the inflow buffer.
+- Optional synthetic inflow turbulence (``inflow_turbulence`` = RMS intensity / U): random
+  Fourier modes convected with the flow are added to the buffer's velocity (see
+  ``_setup_modes``); without it the shear layer leaving the step starts laminar.
 - An optional sponge layer of length ``sponge_length`` ahead of x_out relaxes the fluid's
   density towards ρ0 and its cross-stream velocity towards 0 at a rate growing as
   ``sponge_rate`` (x − x_s)²/L². Without it, each row of particles that turns into outflow
@@ -45,7 +48,9 @@ class OpenBoundary(Effect):
     def __init__(self, x_in: float, x_out: float, buffer_length: float, rho0: float,
                  ramp_time: float = 0.0, min_outflow_speed: float = 0.0, axis: int = 0,
                  park=None, outlet_density: str = "extrapolate", sponge_length: float = 0.0,
-                 sponge_rate: float = 0.0):
+                 sponge_rate: float = 0.0, inflow_turbulence: float = 0.0,
+                 turbulence_scales: tuple = (0.1, 1.0), u_ref: float = 1.0, seed: int = 0,
+                 modes: int = 24, wall_damping: float = 7.0):
         if not x_out > x_in:
             raise ValueError("the outlet must lie downstream of the inlet")
         if buffer_length <= 0:
@@ -63,6 +68,14 @@ class OpenBoundary(Effect):
         self.outlet_density = outlet_density
         self.sponge_length = float(sponge_length)
         self.sponge_rate = float(sponge_rate)
+        if inflow_turbulence < 0:
+            raise ValueError("inflow turbulence intensity must be >= 0")
+        self.intensity = float(inflow_turbulence)
+        self.scales = tuple(float(c) for c in turbulence_scales)
+        self.u_ref = float(u_ref)
+        self.seed = int(seed)
+        self.wall_damping = float(wall_damping)
+        self.nmodes = int(modes) if self.intensity > 0 else 1
         self.time = 0.0
         self.total_in = 0
         self.total_out = 0
@@ -72,6 +85,10 @@ class OpenBoundary(Effect):
         self.target = st.add("inlet_target_velocity", (model.dim,), self.name,
                              "prescribed velocity of inflow-buffer particles")
         self.spare_list = ti.field(ti.i32, shape=st.n)
+        self.mode_k = ti.Vector.field(model.dim, ti.f32, shape=self.nmodes)
+        self.mode_dir = ti.Vector.field(model.dim, ti.f32, shape=self.nmodes)
+        self.mode_phase = ti.field(ti.f32, shape=self.nmodes)
+        self.mode_amp = ti.field(ti.f32, shape=self.nmodes)
         self.counters = ti.field(ti.i32, shape=5)  # spares, used, in, out, shortage
 
     def setup(self, model) -> None:
@@ -79,11 +96,54 @@ class OpenBoundary(Effect):
         self.nbrs = model.nbrs
         self.kernel = model.kernel
         self.eos = model.eos
+        self._setup_modes(model.dim)
         if self.park is None:
             self.park = list(model.spec.domain.lo)
 
+    def _setup_modes(self, dim: int) -> None:
+        """Random Fourier modes of synthetic inflow turbulence (Kraichnan 1970; Smirnov et al.
+        2001 in its simplest form): u' = Σ_n a_n d_n cos(k_n · (x − U t e_x) + φ_n) with d_n ⟂
+        k_n, so u' is divergence-free and frozen in a frame moving at U (Taylor). Wavelengths
+        are log-spaced between the two ``turbulence_scales`` (fractions of the channel), the
+        amplitudes equal, scaled so that the RMS of each component is ``inflow_turbulence`` × U."""
+        import numpy as np
+
+        rng = np.random.default_rng(self.seed + 7919)
+        n = self.nmodes
+        lam = np.exp(rng.uniform(np.log(self.scales[0]), np.log(self.scales[1]), n))
+        k = np.zeros((n, dim))
+        d = np.zeros((n, dim))
+        for m in range(n):
+            if dim == 2:
+                th = rng.uniform(0, 2 * np.pi)
+                kh = np.array([np.cos(th), np.sin(th)])
+                dh = np.array([-kh[1], kh[0]])
+            else:
+                kh = rng.normal(size=3)
+                kh /= np.linalg.norm(kh)
+                dh = np.cross(kh, rng.normal(size=3))
+                dh /= np.linalg.norm(dh)
+            k[m] = 2 * np.pi / lam[m] * kh
+            d[m] = dh
+        # each mode contributes a_n²/2 · d_c² to a component's variance; Σ d_c² ≈ n/dim
+        amp = self.intensity * self.u_ref * np.sqrt(2.0 * dim / n) if self.intensity > 0 else 0.0
+        self.mode_k.from_numpy(k.astype(np.float32))
+        self.mode_dir.from_numpy(d.astype(np.float32))
+        self.mode_phase.from_numpy(rng.uniform(0, 2 * np.pi, n).astype(np.float32))
+        self.mode_amp.from_numpy(np.full(n, amp, np.float32))
+
+    @ti.func
+    def fluctuation(self, x, t):
+        u = ti.Vector.zero(float, self.state.dim)
+        xc = x
+        xc[self.axis] -= self.u_ref * t
+        for m in range(self.nmodes):
+            arg = self.mode_k[m].dot(ti.cast(xc, ti.f32)) + self.mode_phase[m]
+            u += ti.cast(self.mode_amp[m] * ti.cos(arg) * self.mode_dir[m], float)
+        return u
+
     @ti.kernel
-    def _outflow(self, dt: float, ramp: float):
+    def _outflow(self, dt: float, ramp: float, t: float):
         s = self.state
         ax = ti.static(self.axis)
         for c in range(5):
@@ -92,8 +152,18 @@ class OpenBoundary(Effect):
             k = s.kind[i]
             if k == INLET:
                 v = self.target[i] * ramp
+                if ti.static(self.intensity > 0):
+                    # damped to zero at the walls: (|u_target|/U)^n, linear in the wall
+                    # distance for a 1/n power-law profile
+                    damp = (self.target[i].norm() / self.u_ref) ** self.wall_damping
+                    v += self.fluctuation(s.x[i], t) * damp
                 s.v[i] = v
-                s.x[i] += dt * v
+                # buffer particles advance along the axis only: they keep their lattice rows
+                # (a cross-stream fluctuation would carry them into the walls); they take
+                # the full fluctuating velocity into the domain
+                x = s.x[i]
+                x[ax] += dt * v[ax]
+                s.x[i] = x
                 s.rho[i] = self.rho0
             elif k == OUTLET:
                 s.x[i] += dt * s.v[i]
@@ -199,7 +269,7 @@ class OpenBoundary(Effect):
     def _step(self, model, dt) -> None:
         self.time += dt
         ramp = 1.0 if self.ramp_time <= 0 else min(1.0, self.time / self.ramp_time)
-        self._outflow(dt, ramp)
+        self._outflow(dt, ramp, self.time)
         self._collect_spares()
         self._inflow()
         c = self.counters.to_numpy()
