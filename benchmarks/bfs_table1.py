@@ -26,7 +26,8 @@ RESULTS = HERE / "results" / "bfs_table1.json"
 
 
 def run_row(particles: str, models: bool, t_end: float, arch: str, extra: list) -> dict:
-    tag = f"bfs_{particles}_{'sps_wf' if models else 'standard'}"
+    tag = f"bfs_{particles}_{'sps_wf' if models else 'standard'}" + "".join(
+        "_" + e.replace("=", "") for e in extra)
     out = HERE / "runs" / tag
     sets = [] if models else ["--set", "sps=off", "--set", "wall_function=off"]
     for s in extra:
@@ -65,6 +66,8 @@ def markdown(rows: list) -> str:
                      f"{r['uncertainty'] or ''} | | | |")
     for r in rows:
         name = "tisph SPH + Smagorinsky + wall functions" if r["sps"] else "tisph standard SPH"
+        if r.get("extra"):
+            name += " (" + ", ".join(r["extra"]) + ")"
         ci = r.get("reattachment_interval")
         lines.append(f"| {name} | {r['particles']} | {r['reattachment_length']:.2f} | "
                      f"{'' if ci is None else f'{ci:.2f}'} | {r['steps']} | "
@@ -85,7 +88,8 @@ def main() -> None:
     for p in a.rows.split(","):
         for models in {"both": (False, True), "on": (True,), "off": (False,)}[a.models]:
             r = run_row(p, models, a.t_end, a.arch, a.set)
-            old = [o for o in old if not (o["preset"] == r["preset"] and o["sps"] == r["sps"])]
+            old = [o for o in old if not (o["preset"] == r["preset"] and o["sps"] == r["sps"]
+                                          and o.get("extra", []) == r["extra"])]
             rows.append(r)
             allrows = sorted(old + rows, key=lambda o: (o["particles"], o["sps"]))
             RESULTS.parent.mkdir(parents=True, exist_ok=True)

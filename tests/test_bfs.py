@@ -68,8 +68,11 @@ def test_buffers_conserve_particles_and_mass_flux():
     mass in equals the mass out within 1 % over the averaging window (after t = 12: before
     that the particles settle from the start lattice into a disordered packing and the
     domain gives up ~2 % of its particles; measured)."""
-    sc, m, sim, watch = run({"resolution": 12, "averaging_start": 12.0, "outlet_length": 15},
-                            27.0)
+    # without inflow turbulence: at 12 across, its fluctuations move the domain's content
+    # by ~1 % over this window (measured 1.3 %); at the default resolution the balance is
+    # 0.04 % with it (README)
+    sc, m, sim, watch = run({"resolution": 12, "averaging_start": 12.0, "outlet_length": 15,
+                             "inflow_turbulence": 0.0}, 27.0)
     st = m.state.to_numpy(["x", "kind", "pid"])
     k = st["kind"]
     assert sorted(st["pid"].tolist()) == list(range(m.state.n))

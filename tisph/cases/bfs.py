@@ -12,9 +12,14 @@ heights x/h, as Kim et al. and the paper's Table 1 do.
 
 Re = U H2/ν = 132,000 by default, U the mean inlet centre-line velocity. The inlet profile
 is the 1/7 power law of a fully developed turbulent channel (``inlet_profile=power``),
-optionally parabolic (laminar) or uniform. Effects: continuity (eq. 2), Tait EOS (eq. 4–5,
-c_s = 10 U), momentum with Cleary's viscosity (eq. 3), the Smagorinsky SPS eddy viscosity
-(eq. 6–7, ``sps``) and the log-law wall functions (eq. 8–9, ``wall_function``), δ-SPH, walls
+optionally parabolic (laminar) or uniform, with 5 % synthetic inflow turbulence (random
+Fourier modes, ``inflow_turbulence``; Kim et al.'s inflow was a turbulent channel). Without
+it the shear layer leaves the step laminar and the bubble is too long: at the default
+resolution x_R/h = 8.40 ± 0.61 without, 7.24 ± 0.33 with (measured, t = 40).
+
+Effects: continuity (eq. 2), Tait EOS (eq. 4–5, c_s = 10 U), momentum with Cleary's
+viscosity (eq. 3), the Smagorinsky SPS eddy viscosity (eq. 6–7, ``sps``) and the log-law
+wall functions (eq. 8–9, ``wall_function``), δ-SPH, walls
 (generalised by default, ``wall=repulsive`` for the paper's Lennard-Jones boundary force).
 
 Metrics: ``reattachment_length`` (x/h, mean field), ``reattachment_interval`` (95 % batch
@@ -56,7 +61,7 @@ class BackwardFacingStep(Scene):
         "inlet_profile": Param("power", "inlet velocity profile", "choice",
                                ("power", "parabolic", "uniform")),
         "power_law": Param(7.0, "exponent n of the u ~ y^(1/n) inlet profile", min=1.0),
-        "inflow_turbulence": Param(0.0, "RMS intensity of synthetic inflow turbulence "
+        "inflow_turbulence": Param(0.05, "RMS intensity of synthetic inflow turbulence "
                                    "(fraction of U; 0 = none)", min=0.0, max=0.5),
         "turbulence_length": Param(0.5, "largest wavelength of the inflow turbulence, in H1",
                                    min=0.01, max=10.0),
@@ -236,7 +241,7 @@ class BackwardFacingStep(Scene):
         self.geo = geo
         dx, h = geo["dx"], geo["h"]
         nf = int(np.sum(kind != WALL))
-        nspare = max(int(p["spare_fraction"] * nf), 4 * round(1.0 / dx))
+        nspare = max(int(p["spare_fraction"] * nf), 12 * round(1.0 / dx))
         park = [geo["xa"] - 0.5 * geo["layers"] * dx, -0.5 * geo["layers"] * dx]
         x = np.concatenate([x, np.tile(park, (nspare, 1))])
         kind = np.concatenate([kind, np.full(nspare, SPARE)])
@@ -271,8 +276,7 @@ class BackwardFacingStep(Scene):
                                           sponge_length=p["sponge_length"] * self.h_step,
                                           sponge_rate=p["sponge_rate"],
                                           inflow_turbulence=p["inflow_turbulence"],
-                                          turbulence_scales=(4 * dx, p["turbulence_length"]
-                                                             * (1.0 - self.h_step)),
+                                          turbulence_scales=self.turbulence_scales(dx),
                                           u_ref=self.reference_velocity, seed=p["seed"],
                                           wall_damping=p["power_law"])
         extra.append(self.open_boundary)
@@ -285,6 +289,12 @@ class BackwardFacingStep(Scene):
         hi = [geo["xb"] + geo["layers"] * dx + 2 * h, 1.0 + geo["layers"] * dx + 2 * h]
         return self.spec(dx, h, as_domain(lo, hi, [False, False]), parts, eos, effects,
                          wall=wall, turbulence=turb)
+
+    def turbulence_scales(self, dx: float) -> tuple:
+        """Wavelengths of the inflow modes: from 4 dx (the smallest the particles resolve)
+        to ``turbulence_length`` × H1."""
+        big = self.params["turbulence_length"] * (1.0 - self.h_step)
+        return (min(4.0 * dx, 0.5 * big), big)
 
     def solids(self):
         hs = self.h_step
