@@ -83,7 +83,7 @@ class BackwardFacingStep(Scene):
         "sponge_length": Param(3.0, "outlet sponge layer length, in h (0 = none)", min=0.0),
         "sponge_rate": Param(20.0, "outlet sponge relaxation rate at the outlet (1/time)",
                              min=0.0),
-        "spare_fraction": Param(0.03, "parked particles for recycling, fraction of fluid",
+        "spare_fraction": Param(0.1, "parked particles for recycling, fraction of fluid",
                                 min=0.001, max=0.5),
         "averaging_start": Param(-1.0, "start of time averaging; -1 = from the steadiness "
                                  "check of the probes", min=-1.0),
