@@ -24,6 +24,13 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 PEER = ROOT.parent / "shared" / "peers" / "pysph"
+
+# The step PySPH's `--scheme wcsph` Taylor-Green takes (continuity, Tait, laminar viscosity,
+# no shifting) at a similar neighbour count: h = 1.5 dx gives support 3 dx like its quintic
+# spline with h = dx (about 28 neighbours); the scene's accurate default (h = 1.6 dx, shifting,
+# renormalised viscosity, volume constraint) is measured too, as a second configuration.
+PLAIN = {"shifting": False, "h_ratio": 1.5, "viscosity_renormalise": False,
+         "volume_constraint": False, "density_diffusion": True, "perturbation": 0.0}
 PEER_PY = Path("/tmp/peer-pysph/bin/python")
 
 
@@ -122,6 +129,8 @@ def main() -> None:
     ap.add_argument("--precision", default="f32")
     ap.add_argument("--arch", default="cpu")
     ap.add_argument("--pysph", action="store_true", help="also run PySPH (if installed)")
+    ap.add_argument("--accurate", action="store_true",
+                    help="also time the scene's accurate default configuration")
     ap.add_argument("--out", default=str(HERE / "results" / "throughput"))
     a = ap.parse_args()
     from tisph import backend
@@ -129,8 +138,14 @@ def main() -> None:
     backend.init(a.arch, a.precision, a.threads if a.arch == "cpu" else None)
     rows = []
     for nx in [int(s) for s in a.sizes.split(",")]:
-        r = run_tisph(nx, a.steps, {})
-        r["arch"] = a.arch
+        if a.accurate:
+            acc = run_tisph(nx, a.steps, {})
+            acc.update(arch=a.arch, mode="scene default (accurate)")
+            rows.append(acc)
+            print(f"tisph  N={acc['N']:>7d} {acc['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
+                  "(taylor-green defaults: h=1.6dx, shifting, renormalised viscosity)", flush=True)
+        r = run_tisph(nx, a.steps, PLAIN)
+        r.update(arch=a.arch, mode=f"plain WCSPH {a.arch} {a.threads}T")
         rows.append(r)
         print(f"tisph  N={r['N']:>7d} {r['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
               f"({r['s_per_step'] * 1e3:.2f} ms/step, {r['mean_neighbours']:.1f} neighbours)",
@@ -147,7 +162,7 @@ def main() -> None:
                           f"{p['ratio_tisph_over_pysph']:.1f}x", flush=True)
                 if p:
                     rows.append(p)
-    ti_rows = [r for r in rows if r["code"] == "tisph"]
+    ti_rows = [r for r in rows if r["code"] == "tisph" and r["mode"].startswith("plain")]
     if len(ti_rows) >= 2:
         scale = (ti_rows[-1]["s_per_step"] / ti_rows[-1]["N"]) / (
             ti_rows[0]["s_per_step"] / ti_rows[0]["N"])
@@ -166,7 +181,7 @@ def main() -> None:
     for r in rows:
         if "psteps_per_s" not in r:
             continue
-        lines.append(f"| {r['code']} | {r.get('mode', a.arch + ' ' + str(a.threads) + 'T')} | "
+        lines.append(f"| {r['code']} | {r['mode']} | "
                      f"{r['N']} | {r['psteps_per_s'] / 1e6:.2f} | "
                      f"{r.get('s_per_step', r['wall_s'] / r['steps']) * 1e3:.2f} | "
                      f"{r.get('mean_neighbours', 28):.0f} | "

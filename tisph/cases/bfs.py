@@ -291,10 +291,11 @@ class BackwardFacingStep(Scene):
                          wall=wall, turbulence=turb)
 
     def turbulence_scales(self, dx: float) -> tuple:
-        """Wavelengths of the inflow modes: from 4 dx (the smallest the particles resolve)
-        to ``turbulence_length`` × H1."""
-        big = self.params["turbulence_length"] * (1.0 - self.h_step)
-        return (min(4.0 * dx, 0.5 * big), big)
+        """Wavelengths of the inflow modes: from 4 dx (the smallest the particles carry without
+        acoustic noise: at 12 across H2, modes of 2 dx pumped the inlet density out of its band
+        at t ≈ 13) to ``turbulence_length`` × H1, but at least 8 dx."""
+        big = max(self.params["turbulence_length"] * (1.0 - self.h_step), 8.0 * dx)
+        return (4.0 * dx, big)
 
     def solids(self):
         hs = self.h_step
