@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import warnings
 
 ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
@@ -27,7 +26,7 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
     if threads is not None and threads < 1:
         raise UserError(f"--threads must be >= 1, got {threads}")
     want = {"arch": arch, "precision": precision, "threads": threads, "debug": debug}
-    if _current == want:
+    if _current is not None and {k: _current[k] for k in want} == want:
         return _current
     warnings.filterwarnings("ignore", category=DeprecationWarning, module="taichi")
     import taichi as ti
@@ -57,7 +56,6 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
         raise UserError(f"arch {arch!r} is not available on this machine (Taichi fell back to "
                         f"{actual}); use --arch cpu")
     _current = dict(want, actual=actual)
-    os.environ.setdefault("TI_LOG_LEVEL", "warn")
     return _current
 
 
