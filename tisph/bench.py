@@ -70,7 +70,10 @@ def run_one(job: dict) -> dict:
     from .model import Model
     from .simulation import Simulation
 
-    backend.init("cpu", job.get("precision") or "f32")
+    cur = backend.current()
+    want = job.get("precision") or "f32"
+    if cur is None or cur["precision"] != want:  # keep the caller's arch and threads
+        backend.init(cur["arch"] if cur else "cpu", want, cur["threads"] if cur else None)
     sets = dict(job["set"])
     sets["resolution"] = job["resolution"]
     if job["scene"] == "bfs":
