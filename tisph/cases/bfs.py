@@ -83,6 +83,8 @@ class BackwardFacingStep(Scene):
         "sponge_length": Param(3.0, "outlet sponge layer length, in h (0 = none)", min=0.0),
         "sponge_rate": Param(20.0, "outlet sponge relaxation rate at the outlet (1/time)",
                              min=0.0),
+        "volume_relaxation": Param(1.0, "relax the fluid region's total particle volume to "
+                                   "its start value over this time (0 = off)", min=0.0),
         "spare_fraction": Param(0.1, "parked particles for recycling, fraction of fluid",
                                 min=0.001, max=0.5),
         "averaging_start": Param(-1.0, "start of time averaging; -1 = from the steadiness "
@@ -280,6 +282,10 @@ class BackwardFacingStep(Scene):
                                           u_ref=self.reference_velocity, seed=p["seed"],
                                           wall_damping=p["power_law"])
         extra.append(self.open_boundary)
+        if p["volume_relaxation"] > 0:
+            from ..physics.volume import VolumeConstraint
+
+            extra.append(VolumeConstraint(p["volume_relaxation"]))
         effects = self.fluid_effects(nu, wall, None, extra)
         if p["wall_function"]:
             for e in effects:

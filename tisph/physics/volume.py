@@ -12,7 +12,14 @@ offset of 0.007-0.02 ρ0 c² that acts like a background pressure in the momentu
 After every step this pass rescales the fluid densities by one common factor so that
 Σ m_a/ρ_a keeps its initial value (mass is exact, so this fixes the mean density M/V). It
 only moves the uniform mode of ρ: pressure differences and gradients are unchanged to first
-order. Valid only where the fluid volume is fixed (closed or fully periodic domains)."""
+order. Valid only where the fluid volume is fixed (closed or fully periodic domains, or the
+fixed fluid region between open-boundary buffers).
+
+With ``relaxation_time`` τ > 0 the factor is applied as (V/V0)^(Δt/τ): the volume error
+relaxes over τ instead of being removed at once, which filters the one-particle jumps of V
+as particles cross an open boundary (used by the BFS, whose particle packing otherwise
+drifts: a 10-across run gained 10 % of its fluid in 155 time units and ran out of spares).
+The sum is serial, so runs stay bit-reproducible."""
 
 
 import taichi as ti
@@ -26,6 +33,11 @@ class VolumeConstraint(Effect):
     name = "volume_constraint"
     doc = "keep the total particle volume sum m/rho at its initial value (closed domains)"
 
+    def __init__(self, relaxation_time: float = 0.0):
+        if relaxation_time < 0:
+            raise ValueError("volume relaxation time must be >= 0")
+        self.tau = float(relaxation_time)
+
     def setup(self, model) -> None:
         self.state = model.state
         self.vol = ti.field(ti.f64, shape=())
@@ -37,6 +49,7 @@ class VolumeConstraint(Effect):
     def _sum(self):
         s = self.state
         self.vol[None] = 0.0
+        ti.loop_config(serialize=True)
         for i in range(s.n):
             if s.kind[i] == FLUID:
                 self.vol[None] += ti.cast(s.m[i] / s.rho[i], ti.f64)
@@ -53,11 +66,15 @@ class VolumeConstraint(Effect):
                 s.rho[i] *= f
 
     def _run(self, model, dt):
-        self._scale(self._volume() / self.volume0)
+        f = self._volume() / self.volume0
+        if self.tau > 0:
+            f = f ** min(1.0, dt / self.tau)
+        self._scale(f)
 
     def passes(self):
         return [Pass("volume_constraint", "post_step", self._run,
                      "rho *= (sum m/rho) / V0: total particle volume fixed")]
 
     def describe(self):
-        return {"name": self.name, "doc": self.doc, "volume0": self.volume0}
+        return {"name": self.name, "doc": self.doc, "volume0": self.volume0,
+                "relaxation_time": self.tau}
