@@ -14,7 +14,7 @@ import math
 import time
 from pathlib import Path
 
-from .errors import UserError
+from .errors import InstabilityError, UserError
 
 # scene -> (metric, reference value to compare against or None, error function)
 METRIC = {
@@ -100,7 +100,7 @@ def run_one(job: dict) -> dict:
             "dx": model.dx, "steps": sim.iteration, "t_end": job["t_end"],
             "wall_seconds": wall, "sim_seconds": sim.wall_seconds,
             "particle_steps_per_second": sim.particle_steps_per_second,
-            "metric": METRIC[job["scene"]], "error": err}
+            "metric": METRIC[job["scene"]], "error": err, "status": "ok"}
 
 
 def observed_order(rows: list[dict]) -> float | None:
@@ -211,6 +211,14 @@ def bench_main(argv: list[str]) -> int:
         except UserError as exc:  # e.g. a scene not built in this version
             print(f"skip {job['scene']} {job['variant']}: {exc}", file=sys.stderr)
             continue
+        except InstabilityError as exc:  # a variant that does not hold is a result too
+            print(f"unstable {job['scene']} {job['variant']}: {exc}", file=sys.stderr)
+            r = {"scene": job["scene"], "variant": job["variant"],
+                 "resolution": job["resolution"], "precision": job.get("precision") or "f32",
+                 "particles": 0, "dx": float("nan"), "steps": 0, "t_end": job["t_end"],
+                 "wall_seconds": float("nan"), "sim_seconds": float("nan"),
+                 "particle_steps_per_second": 0.0, "metric": METRIC[job["scene"]],
+                 "error": float("nan"), "status": "unstable"}
         rows.append(r)
         print(f"{r['scene']:13s} {r['variant']:32s} res={r['resolution']:<4d} "
               f"N={r['particles']:<7d} {r['wall_seconds']:7.1f} s  {r['metric']}="
