@@ -125,15 +125,25 @@ class ClearyViscosity(Effect):
         return [self]
 
     @ti.func
+    def dynamic_viscosity(self, i):
+        """μ = ρ (ν + ν_T) of particle i (paper section 3)."""
+        return self.state.rho[i] * (self.nu + self.turbulence.eddy_viscosity(i))
+
+    @ti.func
+    def neighbour_velocity(self, j):
+        """v_j, or the wall treatment's no-slip velocity for a wall particle."""
+        vj = self.state.v[j]
+        if self.state.kind[j] == WALL:
+            vj = self.wall.viscous_velocity(j)
+        return vj
+
+    @ti.func
     def acceleration(self, i, j, xij, r, gw):
         s = self.state
-        mu_a = s.rho[i] * (self.nu + self.turbulence.eddy_viscosity(i))
-        mu_b = s.rho[j] * (self.nu + self.turbulence.eddy_viscosity(j))
-        vj = s.v[j]
+        mu_a = self.dynamic_viscosity(i)
+        mu_b = self.dynamic_viscosity(j)
         is_wall = s.kind[j] == WALL
-        if is_wall:
-            vj = self.wall.viscous_velocity(j)
-        vij = s.v[i] - vj
+        vij = s.v[i] - self.neighbour_velocity(j)
         mu_h = 4.0 * mu_a * mu_b / (mu_a + mu_b + 1e-30)
         a = (s.m[j] * self.xi * mu_h / (s.rho[i] * s.rho[j]) * vij.dot(xij)
              / (r * r + self.eta2)) * gw
@@ -183,14 +193,11 @@ class MorrisViscosity(ClearyViscosity):
     @ti.func
     def acceleration(self, i, j, xij, r, gw):
         s = self.state
-        mu_a = s.rho[i] * (self.nu + self.turbulence.eddy_viscosity(i))
-        mu_b = s.rho[j] * (self.nu + self.turbulence.eddy_viscosity(j))
-        vj = s.v[j]
+        mu_a = self.dynamic_viscosity(i)
+        mu_b = self.dynamic_viscosity(j)
         is_wall = s.kind[j] == WALL
-        if is_wall:
-            vj = self.wall.viscous_velocity(j)
         a = (self.scale * s.m[j] * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
-             / (r * r + self.eta2)) * (s.v[i] - vj)
+             / (r * r + self.eta2)) * (s.v[i] - self.neighbour_velocity(j))
         if ti.static(self.skip_walls):
             if is_wall:
                 a = ti.Vector.zero(float, s.dim)

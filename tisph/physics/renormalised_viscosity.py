@@ -21,7 +21,7 @@ Fluid particles only: wall neighbours (if any) enter the sums like fluid ones.
 
 import taichi as ti
 
-from ..fields.state import FLUID, WALL
+from ..fields.state import FLUID
 from .effect import Pass
 from .momentum import MorrisViscosity
 
@@ -67,14 +67,11 @@ class RenormalisedMorrisViscosity(MorrisViscosity):
     @ti.func
     def acceleration(self, i, j, xij, r, gw):
         s = self.state
-        mu_a = s.rho[i] * (self.nu + self.turbulence.eddy_viscosity(i))
-        mu_b = s.rho[j] * (self.nu + self.turbulence.eddy_viscosity(j))
-        vj = s.v[j]
-        if s.kind[j] == WALL:
-            vj = self.wall.viscous_velocity(j)
+        mu_a = self.dynamic_viscosity(i)
+        mu_b = self.dynamic_viscosity(j)
         scale = 2.0 / (self.lam[i] + self.lam[j])
         return (scale * s.m[j] * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
-                / (r * r + self.eta2)) * (s.v[i] - vj)
+                / (r * r + self.eta2)) * (s.v[i] - self.neighbour_velocity(j))
 
     def describe(self):
         out = super().describe()
