@@ -28,25 +28,14 @@ VARIANTS = {
 
 
 def measure(scene_name: str, sets: dict, steps: int) -> dict:
-    import taichi as ti
-    from throughput import profiled_steps
+    from throughput import profiled_steps, timed_steps
 
     from tisph.cases import get_scene
     from tisph.model import Model
 
     sc = get_scene(scene_name)(sets)
     model = Model(sc.build())
-    model.prime()
-    for _ in range(30):
-        model.step(model.dt)
-        model.next_dt()
-    ti.sync()
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        model.step(model.dt)
-        model.next_dt()
-    ti.sync()
-    wall = time.perf_counter() - t0
+    wall = timed_steps(model, steps, warmup=30)
     return {"scene": scene_name, "set": sets, "N": model.state.n, "ms_per_step":
             1e3 * wall / steps, "psteps_per_s": model.state.n * steps / wall,
             "per_pass_ms": {k.strip(): 1e3 * v for k, v in

@@ -67,16 +67,12 @@ def profiled_steps(model, steps: int) -> dict:
     return {k: v / steps for k, v in t.items()}
 
 
-def run_tisph(nx: int, steps: int, params: dict) -> dict:
+def timed_steps(model, steps: int, warmup: int = 20) -> float:
+    """Wall seconds of ``steps`` steps after ``warmup`` steps of compiling and warming up."""
     import taichi as ti
 
-    from tisph.cases.taylor_green import TaylorGreen
-    from tisph.model import Model
-
-    sc = TaylorGreen({"resolution": nx, **params})
-    model = Model(sc.build())
     model.prime()
-    for _ in range(20):  # compile and warm up
+    for _ in range(warmup):
         model.step(model.dt)
         model.next_dt()
     ti.sync()
@@ -85,7 +81,17 @@ def run_tisph(nx: int, steps: int, params: dict) -> dict:
         model.step(model.dt)
         model.next_dt()
     ti.sync()
-    wall = time.perf_counter() - t0
+    return time.perf_counter() - t0
+
+
+def run_tisph(nx: int, steps: int, params: dict) -> dict:
+
+    from tisph.cases.taylor_green import TaylorGreen
+    from tisph.model import Model
+
+    sc = TaylorGreen({"resolution": nx, **params})
+    model = Model(sc.build())
+    wall = timed_steps(model, steps)
     per_pass = profiled_steps(model, max(20, steps // 4))
     cnt = model.nbrs.nbr_count.to_numpy()
     n = model.state.n

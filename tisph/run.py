@@ -51,7 +51,8 @@ def make_scene(name: str, opts: RunOptions):
     t_end = scene.t_end_default if opts.t_end is None else float(opts.t_end)
     if not t_end > 0:
         raise UserError(f"--t-end must be positive, got {t_end}")
-    scene.check_t_end(t_end) if hasattr(scene, "check_t_end") else None
+    if hasattr(scene, "check_t_end"):
+        scene.check_t_end(t_end)
     return scene, t_end
 
 

@@ -123,7 +123,6 @@ class InstabilityWatch:
         self.__name__ = "instability_watch"
 
     def __call__(self, sim) -> None:
-        m = self.model
         self.red.run(self.band)
         counts = self.red.count.to_numpy()
         self.max_density_variation = max(self.max_density_variation,
@@ -144,7 +143,6 @@ class InstabilityWatch:
             elif e > self.energy_growth * max(self.e_max, 1e-300):
                 self.trip(sim, "energy_growth", None, 1)
             self.e_max = max(self.e_max, e)
-        del m
 
     def trip(self, sim, check: str, index, count: int):
         st = self.model.state
