@@ -67,7 +67,7 @@ class ModelSpec:
     turbulence: Effect | None = None
     dt: dict = field(default_factory=dict)  # cfl, force, viscous, fixed_dt, limiter
     reorder: bool = True
-    skin: float = 0.25
+    skin: float = 0.15
 
 
 class Model:

@@ -47,7 +47,7 @@ ENGINE_PARAMS: dict[str, Param] = {
     "dt": Param(0.0, "fixed time step (0 = adaptive)", min=0.0),
     "dt_limiter": Param(True, "cap a fixed dt by the stability criteria", "onoff"),
     "reorder": Param(True, "reorder particle data by cell at each list rebuild", "onoff"),
-    "skin": Param(0.25, "Verlet list skin as a fraction of the kernel support", min=0.0,
+    "skin": Param(0.15, "Verlet list skin as a fraction of the kernel support", min=0.0,
                   max=2.0),
     "density_band": Param(0.05, "instability watch: largest |rho/rho0 - 1| allowed",
                           min=0.0, max=1.0, min_exclusive=True),

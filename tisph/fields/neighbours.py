@@ -22,7 +22,7 @@ from .state import SPARE, ParticleState
 @ti.data_oriented
 class NeighbourSearch:
     def __init__(self, state: ParticleState, lo, hi, periodic, support: float, dx: float,
-                 skin: float = 0.25, reorder: bool = True, max_neighbours: int | None = None):
+                 skin: float = 0.15, reorder: bool = True, max_neighbours: int | None = None):
         dim = state.dim
         self.state = state
         self.dim = dim
@@ -63,7 +63,8 @@ class NeighbourSearch:
         self.order = ti.field(ti.i32, shape=n)
         self.x_ref = ti.Vector.field(dim, state.dtype, shape=n)
         self.nbr_count = ti.field(ti.i32, shape=n)
-        self.nbr = ti.field(ti.i32, shape=(n, self.max_neighbours))
+        # one scratch column past the end takes the branch-free writes of non-neighbours
+        self.nbr = ti.field(ti.i32, shape=(n, self.max_neighbours + 1))
         self.overflow = ti.field(ti.i32, shape=())
         self.max_disp = ti.field(state.dtype, shape=())
         self.builds = 0
@@ -76,7 +77,7 @@ class NeighbourSearch:
         d = xi - xj
         for a in ti.static(range(self.dim)):
             if ti.static(self.periodic[a]):
-                d[a] -= self.length[a] * ti.round(d[a] / self.length[a])
+                d[a] -= self.length[a] * ti.round(d[a] * (1.0 / self.length[a]))
         return d
 
     @ti.func
@@ -177,12 +178,12 @@ class NeighbourSearch:
                         lin = self.linear(cj)
                         s0 = self.cell_start[lin]
                         for s in range(s0, s0 + self.cell_count[lin]):
+                            # branch-free: always write, advance only for a neighbour (the slot after
+                            # the last neighbour, or the scratch column, takes the rest)
                             j = self.order[s]
                             d = self.delta(xi, self.state.x[j])
-                            if j != i and d.dot(d) < r2:
-                                if cnt < self.max_neighbours:
-                                    self.nbr[i, cnt] = j
-                                cnt += 1
+                            self.nbr[i, ti.min(cnt, self.max_neighbours)] = j
+                            cnt += ti.select((j != i) & (d.dot(d) < r2), 1, 0)
                 if cnt > self.max_neighbours:
                     ti.atomic_max(self.overflow[None], cnt)
             self.nbr_count[i] = ti.min(cnt, self.max_neighbours)

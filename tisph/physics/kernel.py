@@ -23,6 +23,7 @@ class SmoothingKernel:
         self.dim = dim
         self.h = float(h)
         self.support = 2.0 * self.h
+        self.inv_h = 1.0 / self.h
         self.sigma = self.normalisation(dim) / self.h ** dim
 
     def normalisation(self, dim: int) -> float:  # pragma: no cover - abstract
@@ -34,7 +35,12 @@ class SmoothingKernel:
     @ti.func
     def grad(self, xij, r):
         """∇_a W_ab = (dW/dr) x_ab / r; zero for coincident points."""
-        return self.dwdr(r) * xij / (r + 1e-12 * self.h)
+        return self.grad_factor(r) * xij
+
+    @ti.func
+    def grad_factor(self, r):
+        """(dW/dr)/r, so that ∇_a W_ab = grad_factor · x_ab (finite as r → 0)."""
+        return self.dwdr(r) / (r + 1e-12 * self.h)
 
 
 @ti.data_oriented
@@ -52,15 +58,21 @@ class WendlandC2(SmoothingKernel):
 
     @ti.func
     def w(self, r):
-        q = r / self.h
+        q = r * self.inv_h
         t = ti.max(0.0, 1.0 - 0.5 * q)
         return self.sigma * t * t * t * t * (2.0 * q + 1.0)
 
     @ti.func
     def dwdr(self, r):
-        q = r / self.h
+        q = r * self.inv_h
         t = ti.max(0.0, 1.0 - 0.5 * q)
-        return -5.0 * self.sigma * q * t * t * t / self.h
+        return -5.0 * self.sigma * self.inv_h * q * t * t * t
+
+    @ti.func
+    def grad_factor(self, r):
+        """(dW/dr)/r = −5σ t³/h², t = max(0, 1 − q/2): no division, exact at r = 0."""
+        t = ti.max(0.0, 1.0 - 0.5 * r * self.inv_h)
+        return (-5.0 * self.sigma * self.inv_h * self.inv_h) * t * t * t
 
     def w_numpy(self, r):
         import numpy as np
@@ -86,17 +98,17 @@ class CubicSpline(SmoothingKernel):
 
     @ti.func
     def w(self, r):
-        q = r / self.h
+        q = r * self.inv_h
         a = ti.max(0.0, 2.0 - q)
         b = ti.max(0.0, 1.0 - q)
         return self.sigma * (0.25 * a * a * a - b * b * b)
 
     @ti.func
     def dwdr(self, r):
-        q = r / self.h
+        q = r * self.inv_h
         a = ti.max(0.0, 2.0 - q)
         b = ti.max(0.0, 1.0 - q)
-        return self.sigma * (-0.75 * a * a + 3.0 * b * b) / self.h
+        return self.sigma * self.inv_h * (-0.75 * a * a + 3.0 * b * b)
 
     def w_numpy(self, r):
         import numpy as np
