@@ -65,6 +65,8 @@ class BackwardFacingStep(Scene):
                                    "(fraction of U; 0 = none)", min=0.0, max=0.5),
         "turbulence_length": Param(0.5, "largest wavelength of the inflow turbulence, in H1",
                                    min=0.01, max=10.0),
+        "turbulence_min_length": Param(0.2, "smallest wavelength of the inflow turbulence, "
+                                       "in H1 (at least 4 dx; 0 = 4 dx)", min=0.0, max=10.0),
         "ramp_time": Param(0.0, "inlet velocity ramp-up time (0: start at full speed from "
                            "the mass-consistent initial field)", min=0.0),
         "sps": Param(True, "Smagorinsky sub-particle-scale viscosity (eq. 6-7)", "onoff"),
@@ -297,11 +299,17 @@ class BackwardFacingStep(Scene):
                          wall=wall, turbulence=turb)
 
     def turbulence_scales(self, dx: float) -> tuple:
-        """Wavelengths of the inflow modes: from 4 dx (the smallest the particles carry without
-        acoustic noise: at 12 across H2, modes of 2 dx pumped the inlet density out of its band
-        at t ≈ 13) to ``turbulence_length`` × H1, but at least 8 dx."""
-        big = max(self.params["turbulence_length"] * (1.0 - self.h_step), 8.0 * dx)
-        return (4.0 * dx, big)
+        """Wavelengths of the inflow modes: from ``turbulence_min_length`` × H1 to
+        ``turbulence_length`` × H1, physical lengths, so that the inflow the step sees is the
+        same at every resolution (with a band tied to dx, a finer run spreads the same RMS
+        over more small modes, which decay before the step, and its shear layer is forced
+        less). Never below 4 dx (the smallest the particles carry without acoustic noise: at
+        12 across H2, modes of 2 dx pumped the inlet density out of its band at t ≈ 13); the
+        top at least 8 dx. The default 0.2 H1 is 4 dx at the default 30 across H2."""
+        h1 = 1.0 - self.h_step
+        small = max(self.params["turbulence_min_length"] * h1, 4.0 * dx)
+        big = max(self.params["turbulence_length"] * h1, 8.0 * dx, 2.0 * small)
+        return (small, big)
 
     def solids(self):
         hs = self.h_step

@@ -178,8 +178,8 @@ class NeighbourSearch:
                         lin = self.linear(cj)
                         s0 = self.cell_start[lin]
                         for s in range(s0, s0 + self.cell_count[lin]):
-                            # branch-free: always write, advance only for a neighbour (the slot after
-                            # the last neighbour, or the scratch column, takes the rest)
+                            # branch-free: always write, advance only for a neighbour (the slot
+                            # after the last one, or the scratch column, takes the rest)
                             j = self.order[s]
                             d = self.delta(xi, self.state.x[j])
                             self.nbr[i, ti.min(cnt, self.max_neighbours)] = j
