@@ -3,11 +3,12 @@
 Prints particle-steps per second (N × steps / wall second), seconds per step of each pass,
 the scaling of cost per particle-step from 10k to 160k, and — when PySPH is installed by
 ``../shared/peers/pysph/setup.sh`` (venv /tmp/peer-pysph) — PySPH's WCSPH Taylor–Green on the
-same N in the same script, and the ratio. Results go to benchmarks/results/throughput.json
-and .md.
+same N in the same script, and the ratio, per step and per unit of simulated time (each
+code at its own stable Δt). Timings are the median of three blocks of steps. Results go to
+benchmarks/results/throughput.json and .md.
 
     python benchmarks/throughput.py [--sizes 100,200,400] [--steps 200] [--threads 2]
-                                    [--pysph] [--precision f32]
+                                    [--pysph] [--accurate] [--bare] [--precision f32]
 """
 
 import argparse
@@ -31,6 +32,10 @@ PEER = ROOT.parent / "shared" / "peers" / "pysph"
 # renormalised viscosity, volume constraint) is measured too, as a second configuration.
 PLAIN = {"shifting": False, "h_ratio": 1.5, "viscosity_renormalise": False,
          "volume_constraint": False, "density_diffusion": True, "perturbation": 0.0}
+# The configuration of the bare density+momentum prototype in ../shared/notes/taichi-cpu.md
+# (h = 1.3 dx, about 20 neighbours in the support, continuity + Tait + laminar viscosity):
+# the issue asks the full step to stay within 2x of its 9 M particle-steps/s per thread.
+BARE = {**PLAIN, "h_ratio": 1.3, "density_diffusion": False}
 PEER_PY = Path("/tmp/peer-pysph/bin/python")
 
 
@@ -67,21 +72,28 @@ def profiled_steps(model, steps: int) -> dict:
     return {k: v / steps for k, v in t.items()}
 
 
-def timed_steps(model, steps: int, warmup: int = 20) -> float:
-    """Wall seconds of ``steps`` steps after ``warmup`` steps of compiling and warming up."""
+def timed_steps(model, steps: int, warmup: int = 20, repeats: int = 1) -> float:
+    """Wall seconds of ``steps`` steps after ``warmup`` steps of compiling and warming up;
+    with ``repeats`` > 1, the median of that many timed blocks (the machine is shared)."""
+    import statistics
+
     import taichi as ti
 
-    model.prime()
+    if not model.primed:
+        model.prime()
     for _ in range(warmup):
         model.step(model.dt)
         model.next_dt()
-    ti.sync()
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        model.step(model.dt)
-        model.next_dt()
-    ti.sync()
-    return time.perf_counter() - t0
+    walls = []
+    for _ in range(repeats):
+        ti.sync()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            model.step(model.dt)
+            model.next_dt()
+        ti.sync()
+        walls.append(time.perf_counter() - t0)
+    return statistics.median(walls)
 
 
 def run_tisph(nx: int, steps: int, params: dict) -> dict:
@@ -91,12 +103,13 @@ def run_tisph(nx: int, steps: int, params: dict) -> dict:
 
     sc = TaylorGreen({"resolution": nx, **params})
     model = Model(sc.build())
-    wall = timed_steps(model, steps)
+    wall = timed_steps(model, steps, repeats=3)
     per_pass = profiled_steps(model, max(20, steps // 4))
     cnt = model.nbrs.nbr_count.to_numpy()
     n = model.state.n
     return {"code": "tisph", "N": n, "steps": steps, "wall_s": wall,
             "psteps_per_s": n * steps / wall, "s_per_step": wall / steps,
+            "dt": model.dt, "ptime_per_s": n * steps * model.dt / wall,
             "mean_neighbours": float(cnt.mean()), "list_radius_over_dx":
             model.nbrs.radius / model.dx, "support_over_dx": model.kernel.support / model.dx,
             "per_pass_s": per_pass, "list_builds": model.nbrs.builds}
@@ -123,6 +136,7 @@ def run_pysph(nx: int, mode: str) -> dict | None:
             r = json.loads(line[7:])
             return {"code": "pysph", "mode": mode, "N": r["N"], "steps": r["steps"],
                     "wall_s": r["run_s"], "psteps_per_s": r["psteps_per_s"],
+                    "dt": r["dt"], "ptime_per_s": r["psteps_per_s"] * r["dt"],
                     "neighbours_note": "quintic spline, h = dx, support 3h (~28 neighbours)"}
     return {"code": "pysph", "mode": mode, "status": "failed", "stderr": p.stderr[-500:]}
 
@@ -137,6 +151,8 @@ def main() -> None:
     ap.add_argument("--pysph", action="store_true", help="also run PySPH (if installed)")
     ap.add_argument("--accurate", action="store_true",
                     help="also time the scene's accurate default configuration")
+    ap.add_argument("--bare", action="store_true",
+                    help="also time the configuration of the bare step in shared/notes")
     ap.add_argument("--out", default=str(HERE / "results" / "throughput"))
     a = ap.parse_args()
     from tisph import backend
@@ -150,6 +166,13 @@ def main() -> None:
             rows.append(acc)
             print(f"tisph  N={acc['N']:>7d} {acc['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
                   "(taylor-green defaults: h=1.6dx, shifting, renormalised viscosity)", flush=True)
+        if a.bare:
+            b = run_tisph(nx, a.steps, BARE)
+            b.update(arch=a.arch, mode="bare-step configuration (h = 1.3 dx, no delta-SPH)")
+            rows.append(b)
+            print(f"tisph  N={b['N']:>7d} {b['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
+                  f"(bare-step configuration, {b['mean_neighbours']:.1f} list entries; the "
+                  "note's bare step: 18 M on 2 threads)", flush=True)
         r = run_tisph(nx, a.steps, PLAIN)
         r.update(arch=a.arch, mode=f"plain WCSPH {a.arch} {a.threads}T")
         rows.append(r)
@@ -163,9 +186,12 @@ def main() -> None:
                 p = run_pysph(nx, mode)
                 if p and "psteps_per_s" in p:
                     p["ratio_tisph_over_pysph"] = r["psteps_per_s"] / p["psteps_per_s"]
+                    p["time_ratio_tisph_over_pysph"] = r["ptime_per_s"] / p["ptime_per_s"]
                     print(f"pysph  N={p['N']:>7d} {p['psteps_per_s'] / 1e6:6.2f} M "
                           f"particle-steps/s ({mode}); tisph/pysph = "
-                          f"{p['ratio_tisph_over_pysph']:.1f}x", flush=True)
+                          f"{p['ratio_tisph_over_pysph']:.1f}x per step, "
+                          f"{p['time_ratio_tisph_over_pysph']:.1f}x per unit of sim time "
+                          f"(dt {r['dt']:.3g} vs {p['dt']:.3g})", flush=True)
                 if p:
                     rows.append(p)
     ti_rows = [r for r in rows if r["code"] == "tisph" and r["mode"].startswith("plain")]
@@ -182,16 +208,23 @@ def main() -> None:
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    lines = ["| code | mode | N | M particle-steps/s | ms/step | neighbours | ratio |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| code | mode | N | M particle-steps/s | ms/step | list entries | dt | "
+             "tisph/this per step | tisph/this per sim time |",
+             "|---|---|---|---|---|---|---|---|---|"]
+
+    def fmt(v, spec):
+        return format(v, spec) if isinstance(v, (int, float)) else ""
+
     for r in rows:
         if "psteps_per_s" not in r:
             continue
         lines.append(f"| {r['code']} | {r['mode']} | "
                      f"{r['N']} | {r['psteps_per_s'] / 1e6:.2f} | "
                      f"{r.get('s_per_step', r['wall_s'] / r['steps']) * 1e3:.2f} | "
-                     f"{r.get('mean_neighbours', 28):.0f} | "
-                     f"{r.get('ratio_tisph_over_pysph', '')} |")
+                     f"{fmt(r.get('mean_neighbours'), '.0f') or '28 (in support)'} | "
+                     f"{fmt(r.get('dt'), '.3g')} | "
+                     f"{fmt(r.get('ratio_tisph_over_pysph'), '.1f')} | "
+                     f"{fmt(r.get('time_ratio_tisph_over_pysph'), '.1f')} |")
     out.with_suffix(".md").write_text(f"Command: `{meta['command']}`  \nMachine: "
                                       f"{meta['machine']}, {meta['cpus']} CPUs, "
                                       f"{meta['date']}\n\n" + "\n".join(lines) + "\n")

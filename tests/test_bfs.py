@@ -124,3 +124,24 @@ def test_laminar_step_reaches_steady_reattachment():
         xr.append(mean_reattachment_length(mf.xs, mf.ys, u, fluid, sc.h_step))
     assert xr[0] > 1.5 and xr[1] > 1.5
     assert abs(xr[0] - xr[1]) / xr[1] < 0.08
+
+
+def test_inflow_band_and_fixed_filter_are_resolution_independent():
+    """The inflow-turbulence wavelengths and, with ``filter_length``, the SPS filter width Δ
+    are physical lengths: the same at two resolutions (to round-off), and at the default the
+    band starts at 4 dx (0.2 H1 = 4/30 H2)."""
+    a = BackwardFacingStep({"resolution": 30})
+    b = BackwardFacingStep({"resolution": 60})
+    sa, sb = a.turbulence_scales(a.spacing()), b.turbulence_scales(b.spacing())
+    assert np.allclose(sa, sb, rtol=1e-12)
+    assert abs(sa[0] - 4.0 / 30.0) < 1e-12 and abs(sa[1] - 0.5 * 2.0 / 3.0) < 1e-12
+    # below the band's floor the 4 dx limit wins (what the particles can carry)
+    c = BackwardFacingStep({"resolution": 12})
+    assert abs(c.turbulence_scales(c.spacing())[0] - 4.0 / 12.0) < 1e-12
+    deltas = []
+    for res in (30, 60):
+        sc, m = build({"resolution": res, "filter_length": 0.13})
+        deltas.append(m.turbulence.delta)
+    assert abs(deltas[0] - 0.13 / 3.0) < 1e-12 and abs(deltas[1] - deltas[0]) < 1e-12
+    _, m = build({"resolution": 30})
+    assert abs(m.turbulence.delta - m.h) < 1e-12  # default: Δ = h (paper section 3)

@@ -71,7 +71,11 @@ class BackwardFacingStep(Scene):
                            "the mass-consistent initial field)", min=0.0),
         "sps": Param(True, "Smagorinsky sub-particle-scale viscosity (eq. 6-7)", "onoff"),
         "cs": Param(0.2, "Smagorinsky constant C_S", min=0.0, max=1.0),
-        "filter_width": Param(1.0, "filter width Delta in units of h", min=0.1, max=10.0),
+        "filter_width": Param(1.0, "filter width Delta in units of the smoothing length",
+                              min=0.1, max=10.0),
+        "filter_length": Param(0.0, "fixed filter width Delta in step heights, the same at "
+                               "every resolution (explicit-filter LES; 0 = filter_width x "
+                               "smoothing length)", min=0.0, max=1.0),
         "wall_function": Param(True, "log-law wall functions (eq. 8-9)", "onoff"),
         "wall_function_mode": Param("instantaneous", "tau_w from this step or the previous",
                                     "choice", ("instantaneous", "previous")),
@@ -268,7 +272,9 @@ class BackwardFacingStep(Scene):
         nu = 1.0 / p["re"]
         self.nu = nu
         wall = self.make_wall(dx, self.reference_velocity)
-        turb = SmagorinskyViscosity(p["cs"], p["filter_width"] * h) if p["sps"] else None
+        delta = (p["filter_length"] * self.h_step if p["filter_length"] > 0
+                 else p["filter_width"] * h)
+        turb = SmagorinskyViscosity(p["cs"], delta) if p["sps"] else None
         extra = []
         if p["wall_function"]:
             extra.append(WallFunction(nu, eos.rho0, geo["layers"], p["wall_function_mode"],
