@@ -106,14 +106,16 @@ def test_re132000_short_run_stays_stable():
 
 @pytest.mark.slow
 def test_laminar_step_reaches_steady_reattachment():
-    """Re = 300, parabolic inflow, no SPS/wall functions: the mean bubble is steady — the
+    """Re = 300, parabolic inflow without synthetic turbulence, no SPS/wall functions: the
+    mean bubble is steady — the
     reattachment lengths of two successive 18-unit averaging windows agree within 8 %
     (batch-to-batch the coarse-resolution values scatter by ±12 %: measured 2.5–3.35 h)."""
     from tisph.analysis.reattachment import mean_reattachment_length
 
     sc, m, sim, watch = run({"resolution": 15, "re": 300.0, "sps": False,
                              "wall_function": False, "inlet_profile": "parabolic",
-                             "outlet_length": 20, "batch_span": 6.0}, 48.0)
+                             "inflow_turbulence": 0.0, "outlet_length": 20,
+                             "batch_span": 6.0}, 48.0)
     mf = sc.mean_field
     xr = []
     for t0, t1 in ((12.0, 30.0), (30.0, 48.0)):
@@ -123,7 +125,8 @@ def test_laminar_step_reaches_steady_reattachment():
         fluid = mf.geometry_mask & (n > 0.5 * sum(b["samples"] for b in sel))
         xr.append(mean_reattachment_length(mf.xs, mf.ys, u, fluid, sc.h_step))
     assert xr[0] > 1.5 and xr[1] > 1.5
-    assert abs(xr[0] - xr[1]) / xr[1] < 0.08
+    print(f"laminar step: x_R/h = {xr[0]:.3f} (t 12-30), {xr[1]:.3f} (t 30-48)")
+    assert abs(xr[0] - xr[1]) / xr[1] < 0.08, f"windows disagree: {xr}"
 
 
 def test_inflow_band_and_fixed_filter_are_resolution_independent():
