@@ -15,7 +15,15 @@ is the 1/7 power law of a fully developed turbulent channel (``inlet_profile=pow
 optionally parabolic (laminar) or uniform, with 5 % synthetic inflow turbulence (random
 Fourier modes, ``inflow_turbulence``; Kim et al.'s inflow was a turbulent channel). Without
 it the shear layer leaves the step laminar and the bubble is too long: at the default
-resolution x_R/h = 8.40 ± 0.61 without, 7.24 ± 0.33 with (measured, t = 40).
+resolution x_R/h = 8.40 ± 0.61 without, 7.07 ± 1.46 with (measured, t = 40). The modes'
+wavelengths are physical lengths (``turbulence_min_length``–``turbulence_length`` × H1), so
+every resolution sees the same inflow.
+
+The SPS filter width is Δ = h as in the paper (``filter_width`` in smoothing lengths), or a
+fixed physical length with ``filter_length`` (in step heights), so that the modelled stresses
+do not vanish as dx → 0. Measured (README, Table 1): the bubble still lengthens with
+resolution at fixed Δ (+17 % from 13k to 43k at Δ = 0.35 h), and with the neighbour count
+(h = 1.6 dx: +33 % at 13k).
 
 Effects: continuity (eq. 2), Tait EOS (eq. 4–5, c_s = 10 U), momentum with Cleary's
 viscosity (eq. 3), the Smagorinsky SPS eddy viscosity (eq. 6–7, ``sps``) and the log-law
