@@ -32,7 +32,7 @@ def diagnose(run: Path) -> dict:
     params = json.loads((run / "scene.json").read_text())["params"]
     summary = json.loads((run / "summary.json").read_text())
     hs = (params["expansion_ratio"] - 1.0) / params["expansion_ratio"]
-    cs = params["cs"]
+    cs = params["cs"] if params.get("sps", True) else 0.0  # no SPS: nothing is modelled
     delta = filter_width(params, hs)
     with h5py.File(run / "mean_field.h5", "r") as f:
         xs, ys = f["xs"][:], f["ys"][:]
@@ -82,7 +82,8 @@ def main() -> None:
                      f" | {d['reattachment_length']:.2f} | "
                      + ", ".join(f"{v:.4f}" for v in d["resolved_uv"]) + " | "
                      + ", ".join(f"{v:.4f}" for v in d["modelled_uv"]) + " | "
-                     f"{d['nu_t_particles']:.2e} | {d['nu_t_ratio']:.2f} |")
+                     f"{d['nu_t_particles']:.2e} | "
+                     + ("–" if d["nu_t_ratio"] is None else f"{d['nu_t_ratio']:.2f}") + " |")
     text = (f"Command: `python benchmarks/bfs_diagnostics.py {' '.join(a.runs)}`\n\n"
             + "\n".join(lines) + "\n")
     print(text)

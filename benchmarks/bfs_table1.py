@@ -23,6 +23,15 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 RESULTS = HERE / "results" / "bfs_table1.json"
+HEADER = """Each tisph row is one run of `python -m tisph bfs`; the extras in brackets are its
+`--set` options. 40k rows: `python benchmarks/bfs_table1.py --rows 40k --models on|off --t-end 30
+[--set NAME=VALUE ...]` (averaging from the steadiness check, t ≈ 16–30); 13k rows (the default
+resolution, 30 across H2): `python -m tisph bfs --t-end 40 [--set ...]`. Rows marked
+inflow_turbulence=0 and the unmarked 43349 row ran with older code (before the volume relaxation
+and the physical inflow band); rows with turbulence_min_length=0.2 and the 13k rows with
+filter_length ran with the code of 2026-12-12. ±95 % is the batch-means interval. Mixing
+diagnostics for the same runs: `bfs_diagnostics.md`.
+"""
 
 
 def run_row(particles: str, models: bool, t_end: float, arch: str, extra: list) -> dict:
@@ -98,8 +107,8 @@ def main() -> None:
                                            time.strftime("%Y-%m-%d %H:%M"),
                                            "rows": allrows}, indent=2))
             RESULTS.with_suffix(".md").write_text(
-                f"Command: `{' '.join(sys.argv)}`, machine {platform.platform()}\n\n"
-                + markdown(allrows))
+                f"Last command: `{' '.join(sys.argv)}`, machine {platform.platform()}\n\n"
+                + HEADER + "\n" + markdown(allrows))
             print(json.dumps(r), flush=True)
 
 
