@@ -107,9 +107,9 @@ def test_re132000_short_run_stays_stable():
 @pytest.mark.slow
 def test_laminar_step_reaches_steady_reattachment():
     """Re = 300, parabolic inflow without synthetic turbulence, no SPS/wall functions: the
-    mean bubble is steady — the
-    reattachment lengths of two successive 18-unit averaging windows agree within 8 %
-    (batch-to-batch the coarse-resolution values scatter by ±12 %: measured 2.5–3.35 h)."""
+    mean bubble is steady — after the start-up, whose bubble overshoots (6-unit batches
+    measured 2.4, 2.7, 3.4, 3.0, then 3.1, 3.0 | 2.9, 3.0 h), the reattachment lengths of two
+    successive 12-unit windows (t = 24–36 and 36–48) agree within 8 %."""
     from tisph.analysis.reattachment import mean_reattachment_length
 
     sc, m, sim, watch = run({"resolution": 15, "re": 300.0, "sps": False,
@@ -118,14 +118,14 @@ def test_laminar_step_reaches_steady_reattachment():
                              "batch_span": 6.0}, 48.0)
     mf = sc.mean_field
     xr = []
-    for t0, t1 in ((12.0, 30.0), (30.0, 48.0)):
+    for t0, t1 in ((24.0, 36.0), (36.0, 48.0)):
         sel = [b for b in mf.batches if t0 - 1e-9 <= b["t0"] < t1 - 1e-9]
         n = sum(b["n"] for b in sel)
         u = sum(b["u"] for b in sel) / n
         fluid = mf.geometry_mask & (n > 0.5 * sum(b["samples"] for b in sel))
         xr.append(mean_reattachment_length(mf.xs, mf.ys, u, fluid, sc.h_step))
     assert xr[0] > 1.5 and xr[1] > 1.5
-    print(f"laminar step: x_R/h = {xr[0]:.3f} (t 12-30), {xr[1]:.3f} (t 30-48)")
+    print(f"laminar step: x_R/h = {xr[0]:.3f} (t 24-36), {xr[1]:.3f} (t 36-48)")
     assert abs(xr[0] - xr[1]) / xr[1] < 0.08, f"windows disagree: {xr}"
 
 
