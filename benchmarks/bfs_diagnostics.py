@@ -19,8 +19,6 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-HS = 1.0 / 3.0  # step height at the default expansion ratio 3/2
-
 
 def filter_width(params: dict, h_step: float) -> float:
     if params.get("filter_length", 0.0) > 0:

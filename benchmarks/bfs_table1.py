@@ -8,6 +8,7 @@ reattachment_length, reattachment_interval, steps, wall_seconds, arch, ...) and
 benchmarks/results/bfs_table1.md, in the form of the paper's Table 1 with the reference rows.
 
     python benchmarks/bfs_table1.py --rows 40k [--t-end 30] [--arch cpu] [--models both]
+    python benchmarks/bfs_table1.py --rows default --t-end 40 --models on [--set NAME=VALUE]
 """
 
 import argparse
@@ -26,7 +27,8 @@ RESULTS = HERE / "results" / "bfs_table1.json"
 HEADER = """Each tisph row is one run of `python -m tisph bfs`; the extras in brackets are its
 `--set` options. 40k rows: `python benchmarks/bfs_table1.py --rows 40k --models on|off --t-end 30
 [--set NAME=VALUE ...]` (averaging from the steadiness check, t ≈ 16–30); 13k rows (the default
-resolution, 30 across H2): `python -m tisph bfs --t-end 40 [--set ...]`. Rows marked
+resolution, 30 across H2): `python -m tisph bfs --t-end 40 [--set ...]`, now also
+`python benchmarks/bfs_table1.py --rows default --t-end 40 --models on [--set ...]`. Rows marked
 inflow_turbulence=0 and the unmarked 43349 row ran with older code (before the volume relaxation
 and the physical inflow band); rows with turbulence_min_length=0.2 and the 13k rows with
 filter_length ran with the code of 2026-12-12. ±95 % is the batch-means interval. Mixing
@@ -47,7 +49,8 @@ def run_row(particles: str, models: bool, t_end: float, arch: str, extra: list) 
         if (out / "checkpoint.h5").exists():
             cmd = [sys.executable, "-m", "tisph", "resume", str(out), "--quiet"]
         else:
-            cmd = [sys.executable, "-m", "tisph", "bfs", "--particles", particles, "--arch",
+            size = [] if particles == "default" else ["--particles", particles]
+            cmd = [sys.executable, "-m", "tisph", "bfs", *size, "--arch",
                    arch, "--t-end", str(t_end), "--out", str(out), "--force", "--quiet",
                    "--no-movie", "--checkpoint-interval", "120"] + sets
         print("running:", " ".join(cmd), flush=True)
@@ -86,7 +89,8 @@ def markdown(rows: list) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--rows", default="40k", help="comma list of presets: 40k,160k,360k")
+    ap.add_argument("--rows", default="40k", help="comma list of presets: 40k,160k,360k, "
+                    "or default (the scene's default resolution, 30 across H2)")
     ap.add_argument("--models", default="both", choices=["both", "on", "off"])
     ap.add_argument("--t-end", type=float, default=30.0)
     ap.add_argument("--arch", default="cpu")
