@@ -34,6 +34,13 @@ def test_scene_help_lists_parameters():
         assert f"  {name} " in r.stdout
 
 
+def sps_in_pipeline(pipeline: list) -> bool:
+    """The Smagorinsky viscosity runs inside the density pass (it uses the velocity gradient
+    summed there), so it shows as a term of that pass."""
+    dens = next(p for p in pipeline if p["pass"] == "density_pass")
+    return "smagorinsky_viscosity" in dens.get("velocity_gradient_terms", [])
+
+
 def explain(*args):
     r = tisph(*args, "--explain")
     assert r.returncode == 0, r.stderr
@@ -46,20 +53,21 @@ def test_explain_shows_only_enabled_effects():
     tg = explain("taylor-green", "--resolution", "16")
     fields = {f["name"] for f in tg["fields"]}
     passes = [p["pass"] for p in tg["pipeline"]]
-    assert "eddy_viscosity" not in fields and "smagorinsky_viscosity" not in passes
+    assert "eddy_viscosity" not in fields and not sps_in_pipeline(tg["pipeline"])
     assert "wall_shear_stress" not in fields
     bfs = explain("bfs", "--resolution", "12")
     fields = {f["name"] for f in bfs["fields"]}
     passes = [p["pass"] for p in bfs["pipeline"]]
     assert {"eddy_viscosity", "wall_shear_stress", "inlet_target_velocity"} <= fields
-    assert {"smagorinsky_viscosity", "wall_shear_stress", "open_boundaries"} <= set(passes)
+    assert {"wall_shear_stress", "open_boundaries"} <= set(passes)
+    assert sps_in_pipeline(bfs["pipeline"])
     force = next(p for p in bfs["pipeline"] if p["pass"] == "force_pass")
     assert "wall_function" in force["terms"]
     off = explain("bfs", "--resolution", "12", "--set", "sps=off", "--set",
                   "wall_function=off")
     fields = {f["name"] for f in off["fields"]}
     passes = [p["pass"] for p in off["pipeline"]]
-    assert "eddy_viscosity" not in fields and "smagorinsky_viscosity" not in passes
+    assert "eddy_viscosity" not in fields and not sps_in_pipeline(off["pipeline"])
     assert "wall_shear_stress" not in fields
     assert off["parameters"]["sps"]["value"] is False
 

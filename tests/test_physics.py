@@ -149,6 +149,61 @@ def test_smagorinsky_viscosity_of_linear_shear():
     assert np.max(np.abs(nut - want)) < 0.002 * want
 
 
+def test_smagorinsky_viscosity_matches_brute_force_next_to_a_wall():
+    """ν_T from the velocity gradient the density pass sums equals an O(N²) numpy sum of
+    (∇v)_a = Σ_b (m_b/ρ_b)(v_b − v_a) ⊗ ∇W_ab (paper eq. 7) on a jittered, sheared flow over
+    an Adami wall, whose particles lend their no-slip ghost velocity: relative error < 1e-4
+    (f32 round-off) on every fluid particle, the near-wall ones included."""
+    from tisph.physics.walls import GeneralisedWall
+
+    rng = np.random.default_rng(3)
+    n, nl = 16, 3
+    dx = 1.0 / n
+    fluid = lattice([0, 0], [1, 1], dx) + rng.uniform(-0.2, 0.2, (n * n, 2)) * dx
+    wall = lattice([0, -nl * dx], [1, 0], dx)
+    x = np.concatenate([fluid, wall])
+    N = len(x)
+    kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
+    v = np.stack([np.sin(3 * x[:, 1]) + 0.3 * x[:, 0], 0.2 * np.cos(2 * x[:, 0])], 1)
+    v[kind == WALL] = 0.0
+    rho = 1.0 + 0.01 * rng.standard_normal(N)
+    parts = {"x": x, "v": v, "rho": rho, "m": np.full(N, dx * dx), "p": np.zeros(N),
+             "kind": kind.astype(np.int32)}
+    sps = SmagorinskyViscosity(0.2)
+    spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx,
+                     domain=Domain([0, -nl * dx], [1, 1.5], [True, False]), particles=parts,
+                     eos=TaitEOS(1.0, 10.0), effects=[ContinuityEquation()],
+                     wall=GeneralisedWall(), turbulence=sps)
+    m = Model(spec)
+    m.prime()
+    m.compute_rates(0.0)  # the density pass now sees the extrapolated ghost velocities
+    s = m.state
+    xs, vs, rs = s.x.to_numpy(), s.v.to_numpy(), s.rho.to_numpy()
+    ks, ms = s.kind.to_numpy(), s.m.to_numpy()
+    vg = s.wall_ghost_velocity.to_numpy()
+    vlend = np.where((ks == WALL)[:, None], vg, vs)
+    nut = s.eddy_viscosity.to_numpy()
+    h = m.h
+    sigma = 7.0 / (4.0 * math.pi * h * h)
+    length = 1.0
+    worst = 0.0
+    for i in np.flatnonzero(ks == FLUID):
+        d = xs[i] - xs
+        d[:, 0] -= length * np.round(d[:, 0] / length)
+        r = np.hypot(d[:, 0], d[:, 1])
+        q = r / h
+        near = (r > 0) & (q < 2)
+        dwdr = -5.0 * sigma * q[near] * (1 - q[near] / 2) ** 3 / h
+        gw = (dwdr / r[near])[:, None] * d[near]
+        vol = (ms / rs)[near]
+        grad = np.einsum("b,bi,bj->ij", vol, vlend[near] - vs[i], gw)
+        sbar = 0.5 * (grad + grad.T)
+        want = (0.2 * h) ** 2 * math.sqrt(2.0 * np.sum(sbar * sbar))
+        worst = max(worst, abs(nut[i] - want) / want)
+    assert worst < 1e-4
+    assert np.all(nut[ks == WALL] == 0.0)
+
+
 @ti.kernel
 def _solve(wf: ti.template(), u: ti.types.ndarray(), y: ti.types.ndarray(),
            out: ti.types.ndarray()):

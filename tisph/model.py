@@ -39,6 +39,10 @@ class NoWall:
     def viscous_velocity(self, j):
         return self.state.v[j]
 
+    @ti.func
+    def neighbour_velocity(self, j):
+        return self.state.v[j]
+
 
 @dataclass
 class Domain:
@@ -109,12 +113,13 @@ class Model:
         for e in self.effects:
             e.setup(self)
         self.integrator = KickDriftKick(self)
-        dterms, fterms, pterms = [], [], []
+        dterms, fterms, pterms, gterms = [], [], [], []
         for e in self.effects:
             dterms += e.density_terms()
             fterms += e.force_terms()
             pterms += e.particle_terms()
-        self.interaction = FusedInteraction(self, dterms, fterms, pterms)
+            gterms += e.velocity_gradient_terms()
+        self.interaction = FusedInteraction(self, dterms, fterms, pterms, gterms)
         self.stage_passes = {s: [] for s in STAGES}
         for e in self.effects:
             for p in e.passes():
@@ -171,7 +176,11 @@ class Model:
                     "cell) when max displacement > skin/2"})
         desc = self.interaction.describe()
         out.append({"pass": "density_pass", "terms": desc["density_terms"],
-                    "doc": "drho/dt at (x^{n+1}, v^{n+1/2})"})
+                    "velocity_gradient_terms": desc["velocity_gradient_terms"],
+                    "doc": "drho/dt at (x^{n+1}, v^{n+1/2})"
+                    + (" and the SPH velocity gradient for "
+                       + ", ".join(desc["velocity_gradient_terms"])
+                       if desc["velocity_gradient_terms"] else "")})
         out.append({"pass": "advance_density", "doc": "rho += dt drho (fluid)"})
         out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["pre_rates"]]
         out.append({"pass": "force_pass", "terms": desc["force_terms"],

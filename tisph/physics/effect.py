@@ -5,6 +5,9 @@ An effect is a small object named in the paper's language. It may
 - contribute pair terms to the fused neighbour pass: ``density_terms`` (each with a
   ``ti.func density_rate(i, j, xij, r, gw)``) and ``force_terms`` (each with a
   ``ti.func acceleration(i, j, xij, r, gw)``);
+- use the SPH velocity gradient that the density pass sums alongside the continuity
+  equation (``velocity_gradient_terms``: ``ti.func use_velocity_gradient(i, grad)``), which
+  saves the effect a neighbour sweep of its own;
 - contribute per-particle accelerations (``particle_terms``: ``ti.func particle_acceleration(i)``);
 - add named passes at fixed points of the step (``passes``: a list of ``Pass``);
 - bound the time step (``dt_limits``: callables returning ``(name, dt)``).
@@ -42,6 +45,9 @@ class Effect:
         return []
 
     def force_terms(self) -> list:
+        return []
+
+    def velocity_gradient_terms(self) -> list:
         return []
 
     def particle_terms(self) -> list:

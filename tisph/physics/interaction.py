@@ -4,7 +4,17 @@ wall forces, ...) and per-particle term (body force). The term lists are fixed p
 unrolled with ``ti.static``, so a disabled effect is not compiled at all.
 
 Two passes, not one, because the density must be advanced with the half-step velocity
-*before* the pressure of the new positions is evaluated (see ``integrator.py``)."""
+*before* the pressure of the new positions is evaluated (see ``integrator.py``).
+
+The density pass also sums the SPH velocity gradient when an effect asks for it
+(``velocity_gradient_terms``, e.g. the Smagorinsky strain rate of paper eq. 7):
+
+    (∇v)_a = Σ_b (m_b/ρ_b) (v_b − v_a) ⊗ ∇_a W_ab,
+
+at the same (x^{n+1}, v^{n+½}) as dρ/dt, with wall particles lending their no-slip velocity
+(``wall.neighbour_velocity``). It costs a few multiply-adds per pair instead of a sweep of
+its own. What the wall lends (ghost velocity, density) is from the previous step's
+extrapolation, the same lag the density pass has for δ-SPH."""
 
 
 import taichi as ti
@@ -14,8 +24,11 @@ from ..fields.state import FLUID, INLET, OUTLET
 
 @ti.data_oriented
 class FusedInteraction:
-    def __init__(self, model, density_terms: list, force_terms: list, particle_terms: list):
+    def __init__(self, model, density_terms: list, force_terms: list, particle_terms: list,
+                 gradient_terms: list | None = None):
         self.state = model.state
+        self.wall = model.wall
+        self.gradient_terms = list(gradient_terms or [])
         self.nbrs = model.nbrs
         self.kernel = model.kernel
         self.density_terms = list(density_terms)
@@ -28,8 +41,10 @@ class FusedInteraction:
         for i in range(s.n):
             k = s.kind[i]
             drho = 0.0
+            grad = ti.Matrix.zero(float, s.dim, s.dim)
             if k == FLUID or k == INLET or k == OUTLET:
                 xi = s.x[i]
+                vi = s.v[i]
                 for n in range(self.nbrs.nbr_count[i]):
                     j = self.nbrs.nbr[i, n]
                     xij = self.nbrs.delta(xi, s.x[j])
@@ -37,7 +52,12 @@ class FusedInteraction:
                     gw = self.kernel.grad(xij, r)
                     for t in ti.static(self.density_terms):
                         drho += t.density_rate(i, j, xij, r, gw)
+                    if ti.static(len(self.gradient_terms) > 0):
+                        vj = self.wall.neighbour_velocity(j)
+                        grad += (s.m[j] / s.rho[j]) * (vj - vi).outer_product(gw)
             s.drho[i] = drho
+            for t in ti.static(self.gradient_terms):
+                t.use_velocity_gradient(i, grad)
 
     @ti.kernel
     def force_pass(self):
@@ -60,5 +80,7 @@ class FusedInteraction:
 
     def describe(self) -> dict:
         return {"density_terms": [t.name for t in self.density_terms],
+                "velocity_gradient_terms": [getattr(t, "term_name", t.name)
+                                            for t in self.gradient_terms],
                 "force_terms": [t.name for t in self.force_terms],
                 "particle_terms": [t.name for t in self.particle_terms]}

@@ -119,7 +119,6 @@ class ClearyViscosity(Effect):
         self.stiffness = 3.0 * self.xi / (model.dim + 2)
         self.eta2 = self.eta2_factor * model.h ** 2
         self.wall = model.wall
-        self.has_walls = model.wall.name != "none"
         self.turbulence = model.turbulence
 
     def force_terms(self):
@@ -133,11 +132,7 @@ class ClearyViscosity(Effect):
     @ti.func
     def neighbour_velocity(self, j):
         """v_j, or the wall treatment's no-slip velocity for a wall particle."""
-        vj = self.state.v[j]
-        if ti.static(self.has_walls):
-            if self.state.kind[j] == WALL:
-                vj = self.wall.viscous_velocity(j)
-        return vj
+        return self.wall.neighbour_velocity(j)
 
     @ti.func
     def acceleration(self, i, j, xij, r, gw):

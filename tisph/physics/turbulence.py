@@ -2,8 +2,7 @@
 
 import taichi as ti
 
-from ..fields.state import FLUID, INLET, OUTLET, WALL
-from .effect import Effect, Pass
+from .effect import Effect
 
 
 @ti.data_oriented
@@ -13,12 +12,15 @@ class SmagorinskyViscosity(Effect):
 
         (∇v)_a = Σ_b (m_b/ρ_b) (v_b − v_a) ⊗ ∇_a W_ab,   S̄ = ½(∇v + ∇vᵀ),
 
-    with wall particles entering through the wall treatment's no-slip velocity. The field
+    with wall particles entering through the wall treatment's no-slip velocity. The gradient is
+    summed in the density pass (``velocity_gradient_terms``), so ν_T is that of
+    (x^{n+1}, v^{n+½}) and costs no neighbour sweep of its own. The field
     ``eddy_viscosity`` holds the kinematic ν_T = μ_T/ρ. C_S = 0.2 and Δ = h (the smoothing
     length) as in the paper; DualSPHysics and GPUSPH use C_S = 0.12 with Δ tied to dx.
     """
 
     name = "sps"
+    term_name = "smagorinsky_viscosity"
     doc = "Smagorinsky sub-particle-scale eddy viscosity (paper eq. 6-7)"
 
     def __init__(self, cs: float = 0.2, filter_width: float | None = None):
@@ -44,34 +46,14 @@ class SmagorinskyViscosity(Effect):
         return self.nu_t[i]
 
     @ti.func
-    def strain_rate_magnitude(self, i):
-        """√(2 S̄:S̄) of particle i from the SPH velocity gradient."""
-        s = self.state
-        grad = ti.Matrix.zero(float, s.dim, s.dim)
-        for n in range(self.nbrs.nbr_count[i]):
-            j = self.nbrs.nbr[i, n]
-            xij = self.nbrs.delta(s.x[i], s.x[j])
-            r = xij.norm()
-            vj = s.v[j]
-            if s.kind[j] == WALL:
-                vj = self.wall.viscous_velocity(j)
-            grad += (s.m[j] / s.rho[j]) * (vj - s.v[i]).outer_product(self.kernel.grad(xij, r))
+    def use_velocity_gradient(self, i, grad):
+        """ν_T of particle i from the SPH velocity gradient the density pass summed (zero for
+        wall and spare particles, whose gradient is not summed)."""
         sbar = 0.5 * (grad + grad.transpose())
-        return ti.sqrt(2.0 * (sbar * sbar).sum())
+        self.nu_t[i] = self.coef * ti.sqrt(2.0 * (sbar * sbar).sum())
 
-    @ti.kernel
-    def _update(self):
-        s = self.state
-        for i in range(s.n):
-            k = s.kind[i]
-            nu = 0.0
-            if k == FLUID or k == INLET or k == OUTLET:
-                nu = self.coef * self.strain_rate_magnitude(i)
-            self.nu_t[i] = nu
-
-    def passes(self):
-        return [Pass("smagorinsky_viscosity", "pre_rates", lambda model, dt: self._update(),
-                     "nu_T = (C_S Delta)^2 sqrt(2 S:S) (eq. 7)")]
+    def velocity_gradient_terms(self):
+        return [self]
 
     def describe(self):
         return {"name": self.name, "doc": self.doc, "C_S": self.cs, "Delta": self.delta}

@@ -43,6 +43,15 @@ class GeneralisedWall(Effect):
     def viscous_velocity(self, j):
         return self.v_ghost[j]
 
+    @ti.func
+    def neighbour_velocity(self, j):
+        """The velocity neighbour j lends to a viscous or gradient sum: its own, or for a wall
+        particle the no-slip ghost velocity (Adami eq. 22)."""
+        vj = self.state.v[j]
+        if self.state.kind[j] == WALL:
+            vj = self.v_ghost[j]
+        return vj
+
     @ti.kernel
     def _extrapolate(self):
         s = self.state
@@ -102,6 +111,10 @@ class RepulsiveWall(Effect):
 
     @ti.func
     def viscous_velocity(self, j):
+        return self.state.v[j]
+
+    @ti.func
+    def neighbour_velocity(self, j):
         return self.state.v[j]
 
     def force_terms(self):
