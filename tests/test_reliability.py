@@ -140,6 +140,53 @@ def test_poiseuille_killed_and_resumed_matches_uninterrupted(tmp_path):
     assert sa["steps"] == sb["steps"] and abs(sa["l2_error"] - sb["l2_error"]) < 1e-9
 
 
+def read_movie(path):
+    import cv2
+
+    cap = cv2.VideoCapture(str(path))
+    frames = []
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            break
+        frames.append(f.astype(np.int16))
+    cap.release()
+    return frames
+
+
+def test_killed_and_resumed_run_keeps_its_movie_and_panel(tmp_path):
+    """The movie, the Figure-6 panel and the PNG frames of a run killed after a checkpoint and
+    resumed are those of an uninterrupted run: the same number of frames (the parts made
+    before the checkpoint are kept, the ones after it made again), the same pictures up to
+    H.264 re-encoding (mean |difference| < 2 of 255 per frame), the same panel tiles."""
+    base = ["poiseuille", "--quiet", "--t-end", "3", "--checkpoint-every", "100",
+            "--set", "resolution=12", "--frame-every", "0.05"]
+    ref = tmp_path / "ref"
+    r = tisph(*base, "--out", str(ref))
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "run"
+    kill_mid_run(base + ["--out", str(run)], run, 500)
+    assert (run / "movie_parts").is_dir()
+    r = tisph("resume", str(run), "--quiet")
+    assert r.returncode == 0, r.stderr
+    a, b = read_movie(ref / "movie.mp4"), read_movie(run / "movie.mp4")
+    sa = json.loads((ref / "render.json").read_text())
+    sb = json.loads((run / "render.json").read_text())
+    assert len(a) == len(b) == sa["movie_frames"] == sb["movie_frames"] > 40
+    assert max(float(np.mean(np.abs(x - y))) for x, y in zip(a, b)) < 2.0
+    assert sb["panel_tiles"] == sa["panel_tiles"] and sb["pngs"] == sa["pngs"]
+    assert not (run / "movie_parts").exists()
+    pa = cv2_read(ref / "figure6.png")
+    pb = cv2_read(run / "figure6.png")
+    assert pa.shape == pb.shape and float(np.mean(np.abs(pa - pb))) < 1.0
+
+
+def cv2_read(path):
+    import cv2
+
+    return cv2.imread(str(path)).astype(np.int16)
+
+
 def test_bfs_with_buffers_killed_and_resumed(tmp_path):
     """The BFS with its inflow/outflow buffers, recycling and time averaging: same final
     state, same mean reattachment length after a SIGKILL and resume."""

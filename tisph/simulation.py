@@ -86,15 +86,20 @@ class WallTimeInterval:
 
 
 class Callback:
-    """``func(sim)`` on ``schedule``; ``finalize(sim)`` once at the end (optional)."""
+    """``func(sim)`` on ``schedule``; ``finalize(sim)`` once at the end (optional).
+
+    ``state``: an object with ``state_dict()``/``load_state_dict()`` that checkpoints save and
+    a resumed run restores (as they do for ``func`` and ``schedule`` when those have them)."""
 
     def __init__(self, func: Callable, schedule: Schedule, name: str | None = None,
-                 finalize: Callable | None = None, at_start: bool = False):
+                 finalize: Callable | None = None, at_start: bool = False,
+                 state: object | None = None):
         self.func = func
         self.schedule = schedule
         self.name = name or getattr(func, "__name__", "callback")
         self.finalize = finalize
         self.at_start = at_start
+        self.state = state
 
 
 class Simulation:

@@ -27,7 +27,8 @@ def _stateful(sim):
     for cb in sim.callbacks:
         if cb.name in ("checkpoint", "progress"):
             continue
-        for tag, obj in (("func", cb.func), ("schedule", cb.schedule)):
+        for tag, obj in (("func", cb.func), ("schedule", cb.schedule),
+                         ("state", getattr(cb, "state", None))):
             if hasattr(obj, "state_dict"):
                 out.append((f"cb:{cb.name}:{tag}", obj))
     for e in sim.model.effects:

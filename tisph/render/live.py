@@ -11,6 +11,10 @@
 Particle data are copied from the Taichi fields only at picture times, and one picture serves
 every callback due at the same step. A failure to render or encode is reported once on stderr
 and switches rendering off: it never stops the simulation.
+
+Checkpoints carry the renderer's state (``state_dict``): each checkpoint finishes a movie part
+(``RUN/movie_parts/``, joined into ``movie.mp4`` at the end), and saves the panel tiles and the
+PNG list, so a killed and resumed run ends with the pictures of an uninterrupted one.
 """
 
 from __future__ import annotations
@@ -20,12 +24,14 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import UserError
 from ..io.atomic import write_json
 from ..simulation import Callback, TimeInterval
 from . import quantities
 from .context import SceneInfo
-from .movie import MovieWriter, write_png
+from .movie import SegmentedMovie, write_png
 from .panel import compose_panel, fit_tiles
 
 BASE_FIELDS = ["x", "v", "rho", "p", "m", "kind"]
@@ -62,7 +68,7 @@ class LiveRenderer:
         self.frame_every = float(opts.frame_every or self.t_end / MOVIE_FRAMES)
         self.png_every = max(self.t_end / PNG_FRAMES, self.frame_every)
         self.panel_every = panel_interval(self.info.panel_interval, self.t_end)
-        self.movie = MovieWriter(self.run_dir / "movie.mp4", fps=opts.fps) if opts.movie \
+        self.movie = SegmentedMovie(self.run_dir / "movie.mp4", fps=opts.fps) if opts.movie \
             else None
         self.tiles: list[tuple[float, object]] = []
         self.pngs: list[str] = []
@@ -76,6 +82,28 @@ class LiveRenderer:
         self.write_seconds = 0.0
         if self.movie is not None:
             atexit.register(self._close_at_exit)
+
+    # ------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict:
+        """What a resumed run needs to make the same pictures: the movie's finished parts
+        (the current one is finished here, as a checkpoint is being written), the panel
+        tiles so far and the PNG frames written."""
+        d = {"pngs": list(self.pngs), "tile_times": [float(t) for t, _ in self.tiles]}
+        if self.tiles:
+            d["tiles"] = np.stack([img for _, img in self.tiles])
+        if self.movie is not None and self.disabled is None:
+            d.update(self.movie.state_dict())
+        return d
+
+    def load_state_dict(self, d: dict) -> None:
+        self.pngs = list(d.get("pngs", []))
+        times = list(d.get("tile_times", []))
+        self.tiles = list(zip(times, list(d["tiles"]))) if times else []
+        if self.movie is not None and "movie_parts" in d:
+            try:
+                self.movie.load_state_dict(d)
+            except (OSError, ValueError) as exc:
+                self._fail("movie on resume", exc)
 
     # ------------------------------------------------------------ helpers
     def _fail(self, what: str, exc: Exception) -> None:
@@ -203,7 +231,7 @@ class LiveRenderer:
         """A run stopped by an exception never reaches finalize: keep the movie so far."""
         if self.movie is not None and not self.movie.closed:
             try:
-                self.movie.close()
+                self.movie.close(keep_parts=True)  # the run may still be resumed
             except Exception:  # pragma: no cover - best effort at exit
                 pass
 
@@ -230,4 +258,5 @@ def render_callbacks(sim, scene, run_dir, opts, t_end: float) -> list[Callback]:
         cbs.insert(0, Callback(live.movie_frame, TimeInterval(live.frame_every),
                                name="render_movie", finalize=live.finish_movie,
                                at_start=True))
+    cbs[0].state = live  # movie parts, panel tiles and PNG list go into checkpoints
     return cbs

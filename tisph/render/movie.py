@@ -10,6 +10,7 @@ and renamed on :meth:`MovieWriter.close`; :meth:`MovieWriter.abort` leaves nothi
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import tempfile
 from pathlib import Path
@@ -161,3 +162,95 @@ class MovieWriter:
             self.close()
         else:
             self.abort()
+
+
+class SegmentedMovie:
+    """A movie that survives a killed run: frames go into parts (``<stem>_parts/part_NNNN.mp4``,
+    each a complete MP4 written by :class:`MovieWriter`), a part is finished whenever a
+    checkpoint is written (:meth:`state_dict`), and :meth:`close` joins the parts into ``path``
+    without re-encoding (ffmpeg's concat demuxer, ``-c copy``, ``+faststart``).
+
+    A resumed run loads the checkpoint's part count (:meth:`load_state_dict`), deletes the
+    parts made after that checkpoint (their frames are rendered again), and goes on: the
+    final movie is frame for frame the one an uninterrupted run makes.
+    """
+
+    def __init__(self, path, fps: int = 24, **writer_options):
+        if fps < 1:
+            raise ValueError("fps must be >= 1")
+        self.path = Path(path)
+        self.parts_dir = self.path.with_name(self.path.stem + "_parts")
+        self.fps = int(fps)
+        self.options = writer_options
+        self.parts = 0  # finished parts
+        self.frames = 0  # frames in finished parts and in the current one
+        self._current: MovieWriter | None = None
+        self.closed = False
+
+    def _part(self, k: int) -> Path:
+        return self.parts_dir / f"part_{k:04d}.mp4"
+
+    def write(self, rgb: np.ndarray) -> None:
+        if self.closed:
+            raise ValueError("the movie is closed")
+        if self._current is None:
+            self.parts_dir.mkdir(parents=True, exist_ok=True)
+            self._current = MovieWriter(self._part(self.parts), fps=self.fps, **self.options)
+        self._current.write(rgb)
+        self.frames += 1
+
+    def cut(self) -> None:
+        """Finish the current part (its frames are then safe on disk)."""
+        if self._current is not None:
+            if self._current.close() is not None:
+                self.parts += 1
+            self._current = None
+
+    def state_dict(self) -> dict:
+        """Called when a checkpoint is written: finishes the part, returns the counters."""
+        self.cut()
+        return {"movie_parts": self.parts, "movie_frames": self.frames}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.parts = int(d["movie_parts"])
+        self.frames = int(d["movie_frames"])
+        keep = {self._part(k).name for k in range(self.parts)}
+        missing = [n for n in sorted(keep) if not (self.parts_dir / n).exists()]
+        if missing:
+            raise FileNotFoundError(f"movie parts {', '.join(missing)} are missing from "
+                                    f"{self.parts_dir}")
+        if self.parts_dir.exists():
+            for p in self.parts_dir.iterdir():
+                if p.name not in keep:  # made after the checkpoint, or a partial temp file
+                    p.unlink()
+
+    def close(self, keep_parts: bool = False) -> Path | None:
+        """Finish and join the parts onto ``path`` (None when no frame came). The parts are
+        removed unless ``keep_parts`` (a run that stopped early may still be resumed)."""
+        self.cut()
+        self.closed = True
+        if self.parts == 0:
+            return None
+        listing = self.parts_dir / "parts.txt"
+        listing.write_text("".join(f"file '{self._part(k).name}'\n"
+                                   for k in range(self.parts)))
+        with atomic_path(self.path) as tmp:
+            cmd = [ffmpeg_exe(), "-y", "-hide_banner", "-loglevel", "error", "-f", "concat",
+                   "-safe", "0", "-i", str(listing), "-c", "copy", "-movflags", "+faststart",
+                   "-f", "mp4", str(tmp)]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode != 0:
+                raise RuntimeError(f"ffmpeg could not join the movie parts in "
+                                   f"{self.parts_dir}: {r.stderr.strip()[-2000:]}")
+        listing.unlink()
+        if not keep_parts:
+            shutil.rmtree(self.parts_dir, ignore_errors=True)
+        return self.path
+
+    def abort(self) -> None:
+        """Stop and remove every part (rendering was switched off)."""
+        if self._current is not None:
+            self._current.abort()
+            self._current = None
+        self.closed = True
+        shutil.rmtree(self.parts_dir, ignore_errors=True)
