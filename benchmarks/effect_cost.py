@@ -4,7 +4,9 @@ scene (Poiseuille), every variant in the same process.
     python benchmarks/effect_cost.py [--steps 300]
 
 Shows that an effect turned off costs nothing: its pass disappears from the per-pass table
-(the pass list is built from the scene's effects, so there is nothing left to time).
+(the pass list is built from the scene's effects, so there is nothing left to time), or, for
+a term fused into a neighbour pass (the Smagorinsky viscosity sums its velocity gradient in
+the density pass), that pass gets cheaper.
 Writes benchmarks/results/effect_cost.json and .md."""
 
 import argparse

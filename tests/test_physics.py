@@ -175,8 +175,7 @@ def test_smagorinsky_viscosity_matches_brute_force_next_to_a_wall():
                      eos=TaitEOS(1.0, 10.0), effects=[ContinuityEquation()],
                      wall=GeneralisedWall(), turbulence=sps)
     m = Model(spec)
-    m.prime()
-    m.compute_rates(0.0)  # the density pass now sees the extrapolated ghost velocities
+    m.prime()  # extrapolates the ghost velocities before the density pass that uses them
     s = m.state
     xs, vs, rs = s.x.to_numpy(), s.v.to_numpy(), s.rho.to_numpy()
     ks, ms = s.kind.to_numpy(), s.m.to_numpy()

@@ -179,6 +179,15 @@ def test_killed_and_resumed_run_keeps_its_movie_and_panel(tmp_path):
     pa = cv2_read(ref / "figure6.png")
     pb = cv2_read(run / "figure6.png")
     assert pa.shape == pb.shape and float(np.mean(np.abs(pa - pb))) < 1.0
+    # a finished run continued to a later t_end: its joined movie is the start of the longer
+    half = tmp_path / "half"
+    r = tisph(*[a if a != "3" else "1.5" for a in base], "--out", str(half))
+    assert r.returncode == 0, r.stderr
+    r = tisph("resume", str(half), "--quiet", "--t-end", "3")
+    assert r.returncode == 0, r.stderr
+    c = read_movie(half / "movie.mp4")
+    assert len(c) == len(a)
+    assert max(float(np.mean(np.abs(x - y))) for x, y in zip(a, c)) < 2.0
 
 
 def cv2_read(path):

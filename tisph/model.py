@@ -36,10 +36,6 @@ class NoWall:
         self.state = None
 
     @ti.func
-    def viscous_velocity(self, j):
-        return self.state.v[j]
-
-    @ti.func
     def neighbour_velocity(self, j):
         return self.state.v[j]
 
@@ -143,8 +139,12 @@ class Model:
             p.run(self, dt)
 
     def prime(self) -> None:
-        """Neighbour lists and rates at t = 0, and the first Δt."""
+        """Neighbour lists and rates at t = 0, and the first Δt. When the density pass sums a
+        velocity gradient, the rates are computed twice, so that the walls' ghost velocities
+        it reads are extrapolated from the initial flow and not zero."""
         self.nbrs.build()
+        if self.interaction.gradient_terms:
+            self.compute_rates(0.0)
         self.compute_rates(0.0)
         self.next_dt()
         self.primed = True

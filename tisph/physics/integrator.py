@@ -14,7 +14,7 @@ after the force evaluation) is, for the acoustic pair (ρ, v), forward Euler in 
 v'_{n+1} = v'_n + Δt A ρ'_n, ρ'_{n+1} = ρ'_n + Δt D v'_n, which amplifies every sound wave by
 √(1 + (ωΔt)²) a step. It blew up the jet of the BFS at CFL 0.25 (measured); this ordering is
 the stable symplectic-Euler pairing of (ρ, v) for ωΔt < 2. The cost is a second, lighter
-neighbour pass (continuity and δ-SPH only).
+neighbour pass (continuity, δ-SPH, and the velocity gradient when an effect needs one).
 
 Time step (Adami et al. 2012 eq. 36–38; Monaghan 1992):
     Δt = min( C_cfl h/(c_s + |v|_max),  C_f √(h/|a|_max),  C_ν h²/(ν + ν_T,max), effect limits )

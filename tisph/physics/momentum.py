@@ -94,7 +94,7 @@ class ClearyViscosity(Effect):
     run's kernel and h/dx — 4.95 in 2D at h = 1.3 dx, which reproduces Cleary's empirical
     4.963; pass ξ = 4 for the paper's "theoretical value".
 
-    Wall particles contribute with ``wall.viscous_velocity(j)`` (the no-slip ghost velocity of
+    Wall particles contribute with ``wall.neighbour_velocity(j)`` (the no-slip ghost velocity of
     the generalised wall, or the wall's own velocity). With ``skip_walls`` (set when wall
     functions carry the wall shear stress) fluid–wall pairs are left to the wall function.
     """

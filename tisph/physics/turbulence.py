@@ -14,7 +14,9 @@ class SmagorinskyViscosity(Effect):
 
     with wall particles entering through the wall treatment's no-slip velocity. The gradient is
     summed in the density pass (``velocity_gradient_terms``), so ν_T is that of
-    (x^{n+1}, v^{n+½}) and costs no neighbour sweep of its own. The field
+    (x^{n+1}, v^{n+½}) and costs no neighbour sweep of its own; the volumes m_b/ρ_b are those
+    before the density update and the walls' ghost velocities those of the previous step's
+    extrapolation (an O(Δt) lag). The field
     ``eddy_viscosity`` holds the kinematic ν_T = μ_T/ρ. C_S = 0.2 and Δ = h (the smoothing
     length) as in the paper; DualSPHysics and GPUSPH use C_S = 0.12 with Δ tied to dx.
     """

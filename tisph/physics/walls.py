@@ -40,10 +40,6 @@ class GeneralisedWall(Effect):
             self.g = [0.0] * model.dim
 
     @ti.func
-    def viscous_velocity(self, j):
-        return self.v_ghost[j]
-
-    @ti.func
     def neighbour_velocity(self, j):
         """The velocity neighbour j lends to a viscous or gradient sum: its own, or for a wall
         particle the no-slip ghost velocity (Adami eq. 22)."""
@@ -108,10 +104,6 @@ class RepulsiveWall(Effect):
 
     def setup(self, model) -> None:
         self.state = model.state
-
-    @ti.func
-    def viscous_velocity(self, j):
-        return self.state.v[j]
 
     @ti.func
     def neighbour_velocity(self, j):

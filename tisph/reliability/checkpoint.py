@@ -90,7 +90,9 @@ def _store(group, key, d):
     plain = {}
     for k, v in d.items():
         if isinstance(v, np.ndarray):
-            sub.create_dataset(k, data=v)
+            # images (panel tiles) compress well; the particle data stay uncompressed
+            sub.create_dataset(k, data=v, **({"compression": "gzip", "compression_opts": 1}
+                                             if v.dtype == np.uint8 else {}))
         else:
             plain[k] = v
     sub.attrs["json"] = json.dumps(plain, default=_default)

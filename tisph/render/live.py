@@ -88,22 +88,38 @@ class LiveRenderer:
         """What a resumed run needs to make the same pictures: the movie's finished parts
         (the current one is finished here, as a checkpoint is being written), the panel
         tiles so far and the PNG frames written."""
-        d = {"pngs": list(self.pngs), "tile_times": [float(t) for t, _ in self.tiles]}
+        d = {"pngs": list(self.pngs), "tile_times": [float(t) for t, _ in self.tiles],
+             "disabled": self.disabled}
         if self.tiles:
             d["tiles"] = np.stack([img for _, img in self.tiles])
         if self.movie is not None and self.disabled is None:
-            d.update(self.movie.state_dict())
+            try:
+                d.update(self.movie.state_dict())
+            except Exception as exc:  # an encoder failure must not stop the checkpoint
+                self._fail("movie part", exc)
+                d["disabled"] = self.disabled
         return d
 
     def load_state_dict(self, d: dict) -> None:
+        if d.get("disabled"):  # switched off before the checkpoint: stays off, says so
+            self.disabled = d["disabled"]
+            print(f"tisph: rendering stays switched off ({self.disabled})", file=sys.stderr)
+            if self.movie is not None:
+                self.movie.closed = True
+                self.movie = None
+            return
         self.pngs = list(d.get("pngs", []))
         times = list(d.get("tile_times", []))
-        self.tiles = list(zip(times, list(d["tiles"]))) if times else []
+        tiles = d.get("tiles")
+        self.tiles = list(zip(times, list(tiles))) if times and tiles is not None else []
         if self.movie is not None and "movie_parts" in d:
             try:
                 self.movie.load_state_dict(d)
-            except (OSError, ValueError) as exc:
-                self._fail("movie on resume", exc)
+            except (OSError, ValueError, KeyError) as exc:
+                # only the movie goes: the parts on disk are left alone, PNGs and panel go on
+                print(f"tisph: no movie for the resumed run ({exc})", file=sys.stderr)
+                self.movie.closed = True
+                self.movie = None
 
     # ------------------------------------------------------------ helpers
     def _fail(self, what: str, exc: Exception) -> None:
@@ -231,7 +247,8 @@ class LiveRenderer:
         """A run stopped by an exception never reaches finalize: keep the movie so far."""
         if self.movie is not None and not self.movie.closed:
             try:
-                self.movie.close(keep_parts=True)  # the run may still be resumed
+                # keep the parts when a checkpoint exists: the run may still be resumed
+                self.movie.close(keep_parts=(self.run_dir / "checkpoint.h5").exists())
             except Exception:  # pragma: no cover - best effort at exit
                 pass
 

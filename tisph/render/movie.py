@@ -201,19 +201,31 @@ class SegmentedMovie:
 
     def cut(self) -> None:
         """Finish the current part (its frames are then safe on disk)."""
-        if self._current is not None:
-            if self._current.close() is not None:
-                self.parts += 1
-            self._current = None
+        cur, self._current = self._current, None
+        if cur is not None and cur.close() is not None:
+            self.parts += 1
 
     def state_dict(self) -> dict:
-        """Called when a checkpoint is written: finishes the part, returns the counters."""
-        self.cut()
-        return {"movie_parts": self.parts, "movie_frames": self.frames}
+        """Called when a checkpoint is written, and so with a side effect: it finishes the
+        current part (a checkpoint must only count frames that are safe on disk). After
+        :meth:`close` the counters describe the joined movie at ``path``."""
+        if not self.closed:
+            self.cut()
+        return {"movie_parts": self.parts, "movie_frames": self.frames,
+                "movie_joined": self.closed}
 
     def load_state_dict(self, d: dict) -> None:
-        self.parts = int(d["movie_parts"])
         self.frames = int(d["movie_frames"])
+        if d.get("movie_joined"):
+            # the checkpoint came after the movie was joined (a finished run continued to a
+            # later t_end): the joined movie is the first part of the longer one
+            if not self.path.exists():
+                raise FileNotFoundError(f"{self.path} is missing")
+            self.parts_dir.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(self.path, self._part(0))
+            self.parts = 1
+        else:
+            self.parts = int(d["movie_parts"])
         keep = {self._part(k).name for k in range(self.parts)}
         missing = [n for n in sorted(keep) if not (self.parts_dir / n).exists()]
         if missing:
@@ -230,6 +242,7 @@ class SegmentedMovie:
         self.cut()
         self.closed = True
         if self.parts == 0:
+            shutil.rmtree(self.parts_dir, ignore_errors=True)
             return None
         listing = self.parts_dir / "parts.txt"
         listing.write_text("".join(f"file '{self._part(k).name}'\n"
