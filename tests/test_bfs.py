@@ -102,6 +102,9 @@ def test_re132000_short_run_stays_stable():
     assert watch.max_density_variation < 0.03
     assert np.max(m.state.eddy_viscosity.to_numpy()) > 0  # SPS active
     assert np.max(m.state.wall_shear_stress.to_numpy()) > 0  # wall functions active
+    # the run-time estimate's time step (CFL-limited here) is the one the run took, within 10 %
+    dt, limit = sc.estimated_dt()
+    assert limit == "cfl" and abs(sim.time / sim.iteration - dt) < 0.1 * dt
 
 
 @pytest.mark.slow

@@ -50,8 +50,10 @@ from ..simulation import Callback, TimeInterval
 from .base import Scene, as_domain
 
 PRESETS = {"40k": 40062, "160k": 160122, "360k": 360482}
-# particle-steps per second assumed for the run-time estimate (2-core CPU, measured)
-ASSUMED_THROUGHPUT = {"cpu": 1.2e6}
+# particle-steps per second of whole BFS runs on a 2-core CPU (f32), by particle count:
+# the default from a fresh clone (13,153: 1.80 M), the 40k preset (43,349: 2.60 M) and the 160k
+# preset (2.6 M); the run-time estimate interpolates in log N between them
+MEASURED_THROUGHPUT = ((13153, 1.8e6), (43349, 2.6e6))
 
 
 class BackwardFacingStep(Scene):
@@ -337,15 +339,42 @@ class BackwardFacingStep(Scene):
         lb = math.ceil(1.2 * 2 * self.params["h_ratio"] * dx / dx) * dx
         return ([x_in - lb - dx, 0.0], [x_out + lb + dx, 1.0])
 
-    def estimate(self, t_end: float) -> str:
+    def estimated_dt(self) -> tuple[float, str]:
+        """The time step the run will mostly take, and the criterion that sets it: the
+        acoustic CFL limit with |v| ≈ 1.3 U, or the viscous limit (``ClearyViscosity``) with
+        the eddy viscosity at the step lip, ν_T ≈ (C_S Δ)² · 0.9 U/dx (measured at 160k with
+        Δ = 0.3 h_step, t = 6–8: the lip's strain rate is resolution-limited). With Δ = h the
+        CFL limit always wins; with a fixed Δ (``filter_length``) the viscous one takes over
+        at fine resolution, and Δt falls like dx³."""
+        from ..physics.kernel import make_kernel
+        from ..physics.momentum import lattice_viscosity_factor
+
+        p = self.params
         dx = self.spacing()
-        h = self.params["h_ratio"] * dx
-        dt = self.params["cfl"] * h / (self.params["cs_factor"] * 1.3)
+        h = p["h_ratio"] * dx
+        u = self.reference_velocity
+        dt_cfl = p["cfl"] * h / (p["cs_factor"] * u + 1.3 * u)
+        nu_t = 0.0
+        if p["sps"]:
+            delta = p["filter_length"] * self.h_step if p["filter_length"] > 0 \
+                else p["filter_width"] * h
+            nu_t = (p["cs"] * delta) ** 2 * 0.9 * u / dx
+        xi = p["xi"] if p["xi"] > 0 else 4.0 / lattice_viscosity_factor(
+            make_kernel(p["kernel"], 2, h), dx, "cleary")
+        stiffness = 3.0 * xi / 4.0
+        dt_visc = p["dt_viscous"] * h * h / ((1.0 / p["re"] + nu_t) * stiffness)
+        return (dt_cfl, "cfl") if dt_cfl <= dt_visc else (dt_visc, "viscous")
+
+    def estimate(self, t_end: float) -> str:
+        dt, limit = self.estimated_dt()
         n = len(self.geometry()[0])
         steps = t_end / dt
-        sec = n * steps / ASSUMED_THROUGHPUT["cpu"]
-        return (f"about {steps:,.0f} steps; estimated {sec / 60:.1f} min on a 2-core CPU "
-                f"(at {ASSUMED_THROUGHPUT['cpu'] / 1e6:.1f} M particle-steps/s)")
+        (n0, r0), (n1, r1) = MEASURED_THROUGHPUT
+        w = min(max(math.log(n / n0) / math.log(n1 / n0), 0.0), 1.0)
+        rate = r0 + w * (r1 - r0)
+        sec = n * steps / rate
+        return (f"about {steps:,.0f} steps ({limit}-limited dt ~ {dt:.3g}); estimated "
+                f"{sec / 60:.1f} min on a 2-core CPU (at {rate / 1e6:.1f} M particle-steps/s)")
 
     # ------------------------------------------------------------ outputs
     def mean_grid(self):
