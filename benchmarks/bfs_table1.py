@@ -33,6 +33,16 @@ inflow_turbulence=0 and the unmarked 43349 row ran with older code (before the v
 and the physical inflow band); rows with turbulence_min_length=0.2 and the 13k rows with
 filter_length ran with the code of 2026-12-12. ±95 % is the batch-means interval. Mixing
 diagnostics for the same runs: `bfs_diagnostics.md`.
+
+The filter_length=0.3 rows (13k, 43k, 160k) all ran with code 3ee3067. The 160k row started as
+`python -m tisph bfs --particles 160k --t-end 30 --set turbulence_min_length=0.2
+--set filter_length=0.3 --set dt_viscous=0.25` and was cut to t = 25 with
+`python -m tisph resume RUN --t-end 25` (averaging 14–25 from the steadiness check); its wall
+time includes about 25 minutes of CPU shared with tests and CI. dt_viscous=0.25 (stable bound
+0.30–0.35, `viscous_dt_limit.md`) because a fixed filter width makes the 160k step
+viscous-limited; the 13k and 43k rows are CFL-limited either way. Over one common window
+(`python benchmarks/bfs_window.py RUN... --from 16 --to 25`): 6.39 ± 0.35 (43k), 7.35 ± 0.51
+(160k).
 """
 
 
