@@ -282,9 +282,7 @@ class BackwardFacingStep(Scene):
         nu = 1.0 / p["re"]
         self.nu = nu
         wall = self.make_wall(dx, self.reference_velocity)
-        delta = (p["filter_length"] * self.h_step if p["filter_length"] > 0
-                 else p["filter_width"] * h)
-        turb = SmagorinskyViscosity(p["cs"], delta) if p["sps"] else None
+        turb = SmagorinskyViscosity(p["cs"], self.filter_delta(h)) if p["sps"] else None
         extra = []
         if p["wall_function"]:
             extra.append(WallFunction(nu, eos.rho0, geo["layers"], p["wall_function_mode"],
@@ -339,6 +337,14 @@ class BackwardFacingStep(Scene):
         lb = math.ceil(1.2 * 2 * self.params["h_ratio"] * dx / dx) * dx
         return ([x_in - lb - dx, 0.0], [x_out + lb + dx, 1.0])
 
+    def filter_delta(self, h: float) -> float:
+        """The SPS filter width Δ (paper eq. 7): ``filter_length`` step heights when set, else
+        ``filter_width`` smoothing lengths (the paper's Δ = h)."""
+        p = self.params
+        if p["filter_length"] > 0:
+            return p["filter_length"] * self.h_step
+        return p["filter_width"] * h
+
     def estimated_dt(self) -> tuple[float, str]:
         """The time step the run will mostly take, and the criterion that sets it: the
         acoustic CFL limit with |v| ≈ 1.3 U, or the viscous limit (``ClearyViscosity``) with
@@ -356,9 +362,7 @@ class BackwardFacingStep(Scene):
         dt_cfl = p["cfl"] * h / (p["cs_factor"] * u + 1.3 * u)
         nu_t = 0.0
         if p["sps"]:
-            delta = p["filter_length"] * self.h_step if p["filter_length"] > 0 \
-                else p["filter_width"] * h
-            nu_t = (p["cs"] * delta) ** 2 * 0.9 * u / dx
+            nu_t = (p["cs"] * self.filter_delta(h)) ** 2 * 0.9 * u / dx
         xi = p["xi"] if p["xi"] > 0 else 4.0 / lattice_viscosity_factor(
             make_kernel(p["kernel"], 2, h), dx, "cleary")
         stiffness = 3.0 * xi / 4.0
