@@ -55,6 +55,22 @@ def profiled_steps(model, steps: int) -> dict:
     it = model.integrator
     for _ in range(steps):
         dt = model.dt
+        if it.name == "verlet":
+            timed("verlet_update", it._update, dt, dt + it.dt_prev,
+                  1 if it.steps % it.euler_interval == 0 else 0)
+            for p in model.stage_passes["post_drift"]:
+                timed(p.name, p.run, model, dt)
+            timed("neighbour_update", model.nbrs.update,
+                  not model.stage_passes["post_drift"])
+            for p in model.stage_passes["pre_rates"]:
+                timed(p.name, p.run, model, dt)
+            timed("combined_pass", model.interaction.combined_pass)
+            for p in model.stage_passes["post_rates"] + model.stage_passes["post_step"]:
+                timed(p.name, p.run, model, dt)
+            it.dt_prev = dt
+            it.steps += 1
+            timed("dt_reductions", model.next_dt)
+            continue
         timed("kick", it.kick, 0.5 * dt)
         timed("drift", it.drift, dt)
         for p in model.stage_passes["post_drift"]:
@@ -68,6 +84,8 @@ def profiled_steps(model, steps: int) -> dict:
         for p in model.stage_passes["post_rates"]:
             timed(p.name, p.run, model, dt)
         timed("kick ", it.kick, 0.5 * dt)
+        for p in model.stage_passes["post_step"]:
+            timed(p.name, p.run, model, dt)
         timed("dt_reductions", model.next_dt)
     return {k: v / steps for k, v in t.items()}
 
@@ -153,6 +171,8 @@ def main() -> None:
                     help="also time the scene's accurate default configuration")
     ap.add_argument("--bare", action="store_true",
                     help="also time the configuration of the bare step in shared/notes")
+    ap.add_argument("--integrators", default="kdk,verlet",
+                    help="time integrators of the plain-WCSPH rows (comma separated)")
     ap.add_argument("--out", default=str(HERE / "results" / "throughput"))
     a = ap.parse_args()
     from tisph import backend
@@ -173,35 +193,42 @@ def main() -> None:
             print(f"tisph  N={b['N']:>7d} {b['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
                   f"(bare-step configuration, {b['mean_neighbours']:.1f} list entries; the "
                   "note's bare step: 18 M on 2 threads)", flush=True)
-        r = run_tisph(nx, a.steps, PLAIN)
-        r.update(arch=a.arch, mode=f"plain WCSPH {a.arch} {a.threads}T")
-        rows.append(r)
-        print(f"tisph  N={r['N']:>7d} {r['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
-              f"({r['s_per_step'] * 1e3:.2f} ms/step, {r['mean_neighbours']:.1f} neighbours)",
-              flush=True)
-        print("        per pass (ms): " + ", ".join(
-            f"{k.strip()}={v * 1e3:.3f}" for k, v in r["per_pass_s"].items()), flush=True)
+        plain = {}
+        for integ in a.integrators.split(","):
+            r = run_tisph(nx, a.steps, {**PLAIN, "integrator": integ})
+            r.update(arch=a.arch, mode=f"plain WCSPH, {integ}, {a.arch} {a.threads}T",
+                     integrator=integ)
+            rows.append(r)
+            plain[integ] = r
+            print(f"tisph  N={r['N']:>7d} {r['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
+                  f"({integ}: {r['s_per_step'] * 1e3:.2f} ms/step, "
+                  f"{r['mean_neighbours']:.1f} neighbours)", flush=True)
+            print("        per pass (ms): " + ", ".join(
+                f"{k.strip()}={v * 1e3:.3f}" for k, v in r["per_pass_s"].items()), flush=True)
         if a.pysph:
             for mode in ("serial", "omp"):
                 p = run_pysph(nx, mode)
                 if p and "psteps_per_s" in p:
-                    p["ratio_tisph_over_pysph"] = r["psteps_per_s"] / p["psteps_per_s"]
-                    p["time_ratio_tisph_over_pysph"] = r["ptime_per_s"] / p["ptime_per_s"]
-                    print(f"pysph  N={p['N']:>7d} {p['psteps_per_s'] / 1e6:6.2f} M "
-                          f"particle-steps/s ({mode}); tisph/pysph = "
-                          f"{p['ratio_tisph_over_pysph']:.1f}x per step, "
-                          f"{p['time_ratio_tisph_over_pysph']:.1f}x per unit of sim time "
-                          f"(dt {r['dt']:.3g} vs {p['dt']:.3g})", flush=True)
+                    for integ, r in plain.items():
+                        p[f"ratio_{integ}_over_pysph"] = r["psteps_per_s"] / p["psteps_per_s"]
+                        p[f"time_ratio_{integ}_over_pysph"] = (r["ptime_per_s"]
+                                                               / p["ptime_per_s"])
+                        print(f"pysph  N={p['N']:>7d} {p['psteps_per_s'] / 1e6:6.2f} M "
+                              f"particle-steps/s ({mode}); tisph {integ}/pysph = "
+                              f"{p[f'ratio_{integ}_over_pysph']:.1f}x per step, "
+                              f"{p[f'time_ratio_{integ}_over_pysph']:.1f}x per unit of sim "
+                              f"time (dt {r['dt']:.3g} vs {p['dt']:.3g})", flush=True)
                 if p:
                     rows.append(p)
-    ti_rows = [r for r in rows if r["code"] == "tisph" and r["mode"].startswith("plain")]
-    if len(ti_rows) >= 2:
-        scale = (ti_rows[-1]["s_per_step"] / ti_rows[-1]["N"]) / (
-            ti_rows[0]["s_per_step"] / ti_rows[0]["N"])
-        print(f"cost per particle-step, N={ti_rows[-1]['N']} vs N={ti_rows[0]['N']}: "
-              f"{scale:.2f}x")
-    else:
-        scale = None
+    scale = {}
+    for integ in a.integrators.split(","):
+        ti_rows = [r for r in rows if r["code"] == "tisph" and r.get("integrator") == integ
+                   and r["mode"].startswith("plain")]
+        if len(ti_rows) >= 2:
+            scale[integ] = (ti_rows[-1]["s_per_step"] / ti_rows[-1]["N"]) / (
+                ti_rows[0]["s_per_step"] / ti_rows[0]["N"])
+            print(f"cost per particle-step ({integ}), N={ti_rows[-1]['N']} vs "
+                  f"N={ti_rows[0]['N']}: {scale[integ]:.2f}x")
     meta = {"command": " ".join(sys.argv), "machine": platform.platform(),
             "cpus": os.cpu_count(), "threads": a.threads, "precision": a.precision,
             "date": time.strftime("%Y-%m-%d %H:%M"), "scaling_160k_over_10k": scale}
@@ -209,8 +236,9 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
     lines = ["| code | mode | N | M particle-steps/s | ms/step | list entries | dt | "
-             "tisph/this per step | tisph/this per sim time |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "tisph kdk/this per step | tisph verlet/this per step | "
+             "tisph kdk/this per sim time | tisph verlet/this per sim time |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def fmt(v, spec):
         return format(v, spec) if isinstance(v, (int, float)) else ""
@@ -223,8 +251,10 @@ def main() -> None:
                      f"{r.get('s_per_step', r['wall_s'] / r['steps']) * 1e3:.2f} | "
                      f"{fmt(r.get('mean_neighbours'), '.0f') or '28 (in support)'} | "
                      f"{fmt(r.get('dt'), '.3g')} | "
-                     f"{fmt(r.get('ratio_tisph_over_pysph'), '.1f')} | "
-                     f"{fmt(r.get('time_ratio_tisph_over_pysph'), '.1f')} |")
+                     f"{fmt(r.get('ratio_kdk_over_pysph'), '.1f')} | "
+                     f"{fmt(r.get('ratio_verlet_over_pysph'), '.1f')} | "
+                     f"{fmt(r.get('time_ratio_kdk_over_pysph'), '.1f')} | "
+                     f"{fmt(r.get('time_ratio_verlet_over_pysph'), '.1f')} |")
     out.with_suffix(".md").write_text(f"Command: `{meta['command']}`  \nMachine: "
                                       f"{meta['machine']}, {meta['cpus']} CPUs, "
                                       f"{meta['date']}\n\n" + "\n".join(lines) + "\n")

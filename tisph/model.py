@@ -14,6 +14,9 @@ from .physics.effect import STAGES, Effect
 from .physics.integrator import KickDriftKick, TimeStepLimiter
 from .physics.interaction import FusedInteraction
 from .physics.kernel import make_kernel
+from .physics.verlet import LeapfrogVerlet
+
+INTEGRATORS = {"kdk": KickDriftKick, "verlet": LeapfrogVerlet}
 
 
 @ti.data_oriented
@@ -36,8 +39,8 @@ class NoWall:
         self.state = None
 
     @ti.func
-    def neighbour_velocity(self, j):
-        return self.state.v[j]
+    def neighbour_velocity(self, j, v):
+        return v[j]
 
 
 @dataclass
@@ -68,6 +71,8 @@ class ModelSpec:
     dt: dict = field(default_factory=dict)  # cfl, force, viscous, fixed_dt, limiter
     reorder: bool = True
     skin: float = 0.15
+    integrator: str = "kdk"  # "kdk" (two sweeps a step) or "verlet" (one; physics/verlet.py)
+    euler_interval: int = 40  # verlet: an Euler step every this many steps
 
 
 class Model:
@@ -88,6 +93,16 @@ class Model:
         d = spec.domain
         self.nbrs = NeighbourSearch(self.state, d.lo, d.hi, d.periodic, self.kernel.support,
                                     spec.dx, skin=spec.skin, reorder=spec.reorder)
+        if spec.integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {spec.integrator!r}: "
+                             f"{', '.join(INTEGRATORS)}")
+        integrator_cls = INTEGRATORS[spec.integrator]
+        integrator_cls.allocate(self)
+        # what dissipative terms (viscosity, no-slip ghost velocity, delta-SPH) read: the
+        # present level, or the previous one for the one-sweep leapfrog (physics/verlet.py)
+        self.single_sweep = integrator_cls.single_sweep
+        self.dissipation_velocity = self.state.v_prev if self.single_sweep else self.state.v
+        self.dissipation_density = self.state.rho_prev if self.single_sweep else self.state.rho
         self.effects: list[Effect] = [self.eos]
         if spec.wall is not None:
             self.effects.append(spec.wall)
@@ -102,13 +117,23 @@ class Model:
                                        force=dtp.get("force", 0.25),
                                        viscous=dtp.get("viscous", 0.125),
                                        fixed_dt=dtp.get("fixed_dt"),
-                                       limiter=dtp.get("limiter", True))
+                                       limiter=dtp.get("limiter", True),
+                                       cfl_stable_max=getattr(integrator_cls, "cfl_stable_max",
+                                                              1.0))
+        vmax = getattr(integrator_cls, "viscous_stable_max", None)
+        if vmax is not None and self.limiter.limiter and self.limiter.c["viscous"] > vmax:
+            from .errors import UserError
+
+            raise UserError(f"dt_viscous={self.limiter.c['viscous']:g} is above the "
+                            f"{spec.integrator} integrator's stable {vmax:g} (its dissipation is "
+                            f"lagged a step): set dt_viscous <= {vmax:g} or integrator=kdk")
         for e in self.effects:
             e.allocate(self)
         self.state.from_numpy(spec.particles)
         for e in self.effects:
             e.setup(self)
-        self.integrator = KickDriftKick(self)
+        self.integrator = (LeapfrogVerlet(self, spec.euler_interval) if self.single_sweep
+                           else KickDriftKick(self))
         dterms, fterms, pterms, gterms = [], [], [], []
         for e in self.effects:
             dterms += e.density_terms()
@@ -127,25 +152,9 @@ class Model:
         self.primed = False
 
     # ---------------------------------------------------------------- the step
-    def compute_rates(self, dt: float) -> None:
-        """Density pass and density update by dt, then the pressure-side passes and the
-        force pass (see ``physics/integrator.py`` for why in this order)."""
-        self.interaction.density_pass()
-        self.integrator.advance_density(dt)
-        for p in self.stage_passes["pre_rates"]:
-            p.run(self, dt)
-        self.interaction.force_pass()
-        for p in self.stage_passes["post_rates"]:
-            p.run(self, dt)
-
     def prime(self) -> None:
-        """Neighbour lists and rates at t = 0, and the first Δt. When the density pass sums a
-        velocity gradient, the rates are computed twice, so that the walls' ghost velocities
-        it reads are extrapolated from the initial flow and not zero."""
-        self.nbrs.build()
-        if self.interaction.gradient_terms:
-            self.compute_rates(0.0)
-        self.compute_rates(0.0)
+        """Neighbour lists and rates at t = 0 (the integrator's order), and the first Δt."""
+        self.integrator.prime(self)
         self.next_dt()
         self.primed = True
 
@@ -155,41 +164,12 @@ class Model:
         return self.dt
 
     def step(self, dt: float) -> None:
-        it = self.integrator
-        it.kick(0.5 * dt)
-        it.drift(dt)
-        for p in self.stage_passes["post_drift"]:
-            p.run(self, dt)
-        self.nbrs.update()
-        self.compute_rates(dt)
-        it.kick(0.5 * dt)
-        for p in self.stage_passes["post_step"]:
-            p.run(self, dt)
+        self.integrator.step(self, dt)
 
     # ---------------------------------------------------------------- introspection
     def pipeline(self) -> list[dict]:
         """The ordered passes one step runs (what ``--explain`` prints)."""
-        out = [{"pass": "kick", "doc": "v += dt/2 a (fluid)"},
-               {"pass": "drift", "doc": "x += dt v (fluid), periodic wrap"}]
-        out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["post_drift"]]
-        out.append({"pass": "neighbour_update", "doc": "rebuild Verlet list (and reorder by "
-                    "cell) when max displacement > skin/2"})
-        desc = self.interaction.describe()
-        out.append({"pass": "density_pass", "terms": desc["density_terms"],
-                    "velocity_gradient_terms": desc["velocity_gradient_terms"],
-                    "doc": "drho/dt at (x^{n+1}, v^{n+1/2})"
-                    + (" and the SPH velocity gradient for "
-                       + ", ".join(desc["velocity_gradient_terms"])
-                       if desc["velocity_gradient_terms"] else "")})
-        out.append({"pass": "advance_density", "doc": "rho += dt drho (fluid)"})
-        out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["pre_rates"]]
-        out.append({"pass": "force_pass", "terms": desc["force_terms"],
-                    "particle_terms": desc["particle_terms"],
-                    "doc": "dv/dt at (x^{n+1}, rho^{n+1}, v^{n+1/2})"})
-        out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["post_rates"]]
-        out.append({"pass": "kick", "doc": "v += dt/2 a (fluid)"})
-        out += [{"pass": p.name, "doc": p.doc} for p in self.stage_passes["post_step"]]
-        return out
+        return self.integrator.pipeline(self)
 
     def describe(self) -> dict:
         kinds = np.bincount(np.asarray(self.spec.particles["kind"]), minlength=5)
@@ -202,8 +182,7 @@ class Model:
             "pipeline": self.pipeline(),
             "fields": self.state.describe(),
             "neighbours": self.nbrs.describe(),
-            "time_step": {"scheme": "kick-drift-kick leapfrog (velocity Verlet), density "
-                                    "drifted with positions",
+            "time_step": {"scheme": self.integrator.scheme(),
                           **self.limiter.c, "fixed_dt": self.limiter.fixed_dt,
                           "limiter": self.limiter.limiter},
         }

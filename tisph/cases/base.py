@@ -14,6 +14,7 @@ from ..physics.density_diffusion import DensityDiffusion
 from ..physics.eos import TaitEOS
 from ..physics.momentum import BodyForce, ClearyViscosity, MorrisViscosity, PressureGradient
 from ..physics.shifting import ParticleShifting
+from ..physics.verlet import VISCOUS_STABLE_MAX_VERLET
 from ..physics.walls import GeneralisedWall, RepulsiveWall
 
 ENGINE_PARAMS: dict[str, Param] = {
@@ -45,6 +46,10 @@ ENGINE_PARAMS: dict[str, Param] = {
     "dt_viscous": Param(0.125, "coefficient of the viscous dt limit", min=0.0, max=2.0,
                         min_exclusive=True),
     "dt": Param(0.0, "fixed time step (0 = adaptive)", min=0.0),
+    "integrator": Param("kdk", "time integrator: kick-drift-kick (two neighbour sweeps a step) "
+                        "or verlet (DualSPHysics leapfrog, one sweep, dissipation lagged; "
+                        "dt_viscous <= 0.17)", "choice", ("kdk", "verlet")),
+    "euler_interval": Param(40, "verlet: an Euler step every this many steps", "int", min=1),
     "dt_limiter": Param(True, "cap a fixed dt by the stability criteria", "onoff"),
     "reorder": Param(True, "reorder particle data by cell at each list rebuild", "onoff"),
     "skin": Param(0.15, "Verlet list skin as a fraction of the kernel support", min=0.0,
@@ -69,7 +74,7 @@ class Scene:
 
     def __init__(self, given: dict | None = None):
         self.params = resolve(self.all_parameters(), given or {}, self.name)
-        self.validate()
+        self._validate_all()
 
     @classmethod
     def all_parameters(cls) -> dict[str, Param]:
@@ -83,6 +88,17 @@ class Scene:
 
     def validate(self) -> None:
         """Cross-parameter checks; raise UserError."""
+
+    def _validate_all(self) -> None:
+        """The scene's checks, then the engine's (before Taichi starts)."""
+        self.validate()
+        p = self.params
+        if (p["integrator"] == "verlet" and p["dt_limiter"]
+                and p["dt_viscous"] > VISCOUS_STABLE_MAX_VERLET):
+            raise UserError(f"{self.name}: dt_viscous={p['dt_viscous']:g} is above the verlet "
+                            f"integrator's stable {VISCOUS_STABLE_MAX_VERLET:g} (its "
+                            f"dissipation is lagged a step): set dt_viscous <= "
+                            f"{VISCOUS_STABLE_MAX_VERLET:g} or integrator=kdk")
 
     # --- to be provided by scenes
     t_end_default = 1.0
@@ -111,14 +127,14 @@ class Scene:
         if particles is not None:
             target = parse_particle_count(particles)
             self.params["resolution"] = self.resolution_for(target)
-            self.validate()
+            self._validate_all()
             return
         if resolution is not None:
             if resolution <= 0 or int(resolution) != resolution:
                 raise UserError(f"--resolution must be a positive integer, got {resolution}")
             spec = self.all_parameters()["resolution"]
             self.params["resolution"] = spec.parse("resolution", int(resolution))
-            self.validate()
+            self._validate_all()
 
     def particle_count(self) -> int:
         return len(self.build().particles["x"])
@@ -189,7 +205,8 @@ class Scene:
         return ModelSpec(dim=self.dim, dx=dx, h=h, domain=domain, particles=particles,
                          eos=eos, effects=effects, kernel=p["kernel"], wall=wall,
                          turbulence=turbulence, dt=self.dt_params(), reorder=p["reorder"],
-                         skin=p["skin"])
+                         skin=p["skin"], integrator=p["integrator"],
+                         euler_interval=p["euler_interval"])
 
 
 def parse_particle_count(text) -> int:

@@ -94,6 +94,11 @@ class TaylorGreen(Scene):
     reference_velocity = 1.0
 
     def validate(self) -> None:
+        if self.params["integrator"] == "verlet" and (self.params["transport_velocity"]
+                                                       or self.params["density"] == "summation"):
+            raise UserError("taylor-green: integrator=verlet integrates the continuity equation "
+                            "in one sweep; use it with transport_velocity=off density=continuity, "
+                            "or set integrator=kdk")
         if self.params["transport_velocity"] and self.params["shifting"]:
             raise UserError("taylor-green: transport_velocity and shifting both regularise "
                             "the particles; set shifting=off with transport_velocity=on")

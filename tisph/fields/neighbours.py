@@ -223,9 +223,18 @@ class NeighbourSearch:
                 "clumping (check the pressure and dt) or raise max_neighbours",
                 {"check": "neighbour_overflow", "count": over})
 
-    def update(self) -> bool:
-        """Rebuild when stale; returns True when it rebuilt."""
-        if self.force_rebuild or 2.0 * self._max_displacement() > self.skin:
+    @ti.func
+    def displacement(self, i, x):
+        """|x − x_ref| of particle i, for a mover that tracks the largest displacement itself
+        and stores it in ``max_disp``; see ``update(tracked=True)``."""
+        return self.delta(x, self.x_ref[i]).norm()
+
+    def update(self, tracked: bool = False) -> bool:
+        """Rebuild when stale; returns True when it rebuilt. With ``tracked`` the largest
+        displacement is the one the integrator folded into ``max_disp`` while moving the
+        particles (valid only when nothing else moved them), which saves a kernel."""
+        disp = float(self.max_disp[None]) if tracked else self._max_displacement()
+        if self.force_rebuild or 2.0 * disp > self.skin:
             self.build()
             return True
         return False

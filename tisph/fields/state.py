@@ -97,25 +97,35 @@ class ParticleState:
 
     # ---- reordering support ----
     @ti.kernel
-    def _gather_float(self, f: ti.template(), tmp: ti.template(), order: ti.template()):
-        for k in range(self.n):
-            tmp[k] = f[order[k]]
-        for k in range(self.n):
-            f[k] = tmp[k]
+    def _gather_all(self, order: ti.template()):
+        # every field in one launch (one launch per field cost ~0.1 ms each at small N):
+        # gather into the scratch of its shape, copy back, field after field
+        for f, tmp in ti.static(self._pairs):
+            for k in range(self.n):
+                tmp[k] = f[order[k]]
+            for k in range(self.n):
+                f[k] = tmp[k]
 
     def permute(self, order: ti.Field) -> None:
         """Reorder every registered field so that new[k] = old[order[k]]."""
-        if not hasattr(self, "_scratch"):
-            self._scratch = {}
-        for name, f in self.fields.items():
-            key = (self.specs[name].shape, self.specs[name].dtype)
-            if key not in self._scratch:
-                dt = self.dtype if key[1] == "float" else ti.i32
-                shape = key[0]
-                if shape == ():
-                    self._scratch[key] = ti.field(dt, shape=self.n)
-                elif len(shape) == 1:
-                    self._scratch[key] = ti.Vector.field(shape[0], dt, shape=self.n)
-                else:
-                    self._scratch[key] = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
-            self._gather_float(f, self._scratch[key], order)
+        if not hasattr(self, "_pairs"):
+            scratch = {}
+            pairs = []
+            for name, f in self.fields.items():
+                key = (self.specs[name].shape, self.specs[name].dtype)
+                if key not in scratch:
+                    dt = self.dtype if key[1] == "float" else ti.i32
+                    shape = key[0]
+                    if shape == ():
+                        scratch[key] = ti.field(dt, shape=self.n)
+                    elif len(shape) == 1:
+                        scratch[key] = ti.Vector.field(shape[0], dt, shape=self.n)
+                    else:
+                        scratch[key] = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
+                pairs.append((f, scratch[key]))
+            self._pairs = pairs
+            self._pair_names = list(self.fields)
+        if list(self.fields) != self._pair_names:
+            raise RuntimeError("a particle field was added after the first reorder; effects "
+                               "must allocate their fields before the model starts")
+        self._gather_all(order)

@@ -28,6 +28,7 @@ class DensityDiffusion(Effect):
         self.state = model.state
         self.coef = 2.0 * self.delta * model.h * model.eos.c0
         self.eta2 = 0.01 * model.h ** 2
+        self.dens = model.dissipation_density  # rho^n, or rho^{n-1} under physics/verlet.py
 
     def density_terms(self):
         return [self]
@@ -35,7 +36,7 @@ class DensityDiffusion(Effect):
     @ti.func
     def density_rate(self, i, j, xij, r, gw):
         s = self.state
-        d = (self.coef * (s.rho[i] - s.rho[j]) * xij.dot(gw) / (r * r + self.eta2)
+        d = (self.coef * (self.dens[i] - self.dens[j]) * xij.dot(gw) / (r * r + self.eta2)
              * s.m[j] / s.rho[j])
         if ti.static(not self.include_walls):
             if s.kind[j] == WALL:

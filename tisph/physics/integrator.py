@@ -31,14 +31,49 @@ from ..fields.state import FLUID
 
 
 @ti.data_oriented
-class KickDriftKick:
-    name = "kick_drift_kick"
+class StepReductions:
+    """The per-step maxima the time-step criteria need (|v|, |a|, ν_T), over fluid."""
 
     def __init__(self, model):
         self.state = model.state
         self.nbrs = model.nbrs
         self.turbulence = model.turbulence
         self.red = ti.field(model.state.dtype, shape=3)
+
+    @ti.kernel
+    def _reduce(self):
+        s = self.state
+        vmax = 0.0
+        amax = 0.0
+        numax = 0.0
+        for i in range(s.n):
+            if s.kind[i] == FLUID:
+                ti.atomic_max(vmax, s.v[i].norm())
+                ti.atomic_max(amax, s.acc[i].norm())
+                ti.atomic_max(numax, self.turbulence.eddy_viscosity(i))
+        self.red[0] = vmax
+        self.red[1] = amax
+        self.red[2] = numax
+
+    fused_reductions = False  # True when the rate sweep wrote ``red`` itself
+
+    def reductions(self, fresh: bool = False) -> dict:
+        """The maxima of the present state; ``fresh`` recomputes them even where the rate
+        sweep folded them in (after a checkpoint is loaded, say)."""
+        if fresh or not self.fused_reductions:
+            self._reduce()
+        r = self.red.to_numpy()
+        return {"v_max": float(r[0]), "a_max": float(r[1]), "nu_t_max": float(r[2])}
+
+
+@ti.data_oriented
+class KickDriftKick(StepReductions):
+    name = "kdk"
+    single_sweep = False
+
+    @staticmethod
+    def allocate(model) -> None:
+        """Nothing beyond the core fields."""
 
     @ti.kernel
     def kick(self, dt: float):
@@ -63,25 +98,62 @@ class KickDriftKick:
                 x = self.nbrs.wrap(x)
                 s.x[i] = x
 
-    @ti.kernel
-    def _reduce(self):
-        s = self.state
-        vmax = 0.0
-        amax = 0.0
-        numax = 0.0
-        for i in range(s.n):
-            if s.kind[i] == FLUID:
-                ti.atomic_max(vmax, s.v[i].norm())
-                ti.atomic_max(amax, s.acc[i].norm())
-                ti.atomic_max(numax, self.turbulence.eddy_viscosity(i))
-        self.red[0] = vmax
-        self.red[1] = amax
-        self.red[2] = numax
+    def compute_rates(self, model, dt: float) -> None:
+        """Density pass and density update by dt, then the pressure-side passes and the
+        force pass (see the module docstring for why in this order)."""
+        model.interaction.density_pass()
+        self.advance_density(dt)
+        for p in model.stage_passes["pre_rates"]:
+            p.run(model, dt)
+        model.interaction.force_pass()
+        for p in model.stage_passes["post_rates"]:
+            p.run(model, dt)
 
-    def reductions(self) -> dict:
-        self._reduce()
-        r = self.red.to_numpy()
-        return {"v_max": float(r[0]), "a_max": float(r[1]), "nu_t_max": float(r[2])}
+    def prime(self, model) -> None:
+        """Rates at t = 0. When the density pass sums a velocity gradient, the rates are
+        computed twice, so that the walls' ghost velocities it reads are extrapolated from
+        the initial flow and not zero."""
+        model.nbrs.build()
+        if model.interaction.gradient_terms:
+            self.compute_rates(model, 0.0)
+        self.compute_rates(model, 0.0)
+
+    def step(self, model, dt: float) -> None:
+        self.kick(0.5 * dt)
+        self.drift(dt)
+        for p in model.stage_passes["post_drift"]:
+            p.run(model, dt)
+        model.nbrs.update()
+        self.compute_rates(model, dt)
+        self.kick(0.5 * dt)
+        for p in model.stage_passes["post_step"]:
+            p.run(model, dt)
+
+    def pipeline(self, model) -> list[dict]:
+        out = [{"pass": "kick", "doc": "v += dt/2 a (fluid)"},
+               {"pass": "drift", "doc": "x += dt v (fluid), periodic wrap"}]
+        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_drift"]]
+        out.append({"pass": "neighbour_update", "doc": "rebuild Verlet list (and reorder by "
+                    "cell) when max displacement > skin/2"})
+        desc = model.interaction.describe()
+        out.append({"pass": "density_pass", "terms": desc["density_terms"],
+                    "velocity_gradient_terms": desc["velocity_gradient_terms"],
+                    "doc": "drho/dt at (x^{n+1}, v^{n+1/2})"
+                    + (" and the SPH velocity gradient for "
+                       + ", ".join(desc["velocity_gradient_terms"])
+                       if desc["velocity_gradient_terms"] else "")})
+        out.append({"pass": "advance_density", "doc": "rho += dt drho (fluid)"})
+        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["pre_rates"]]
+        out.append({"pass": "force_pass", "terms": desc["force_terms"],
+                    "particle_terms": desc["particle_terms"],
+                    "doc": "dv/dt at (x^{n+1}, rho^{n+1}, v^{n+1/2})"})
+        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_rates"]]
+        out.append({"pass": "kick", "doc": "v += dt/2 a (fluid)"})
+        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_step"]]
+        return out
+
+    def scheme(self) -> str:
+        return "kick-drift-kick leapfrog (velocity Verlet), density drifted with positions"
 
 
 # Largest acoustic Courant number (c Δt/h) the cap allows. The (ρ, v) pairing is stable for
@@ -99,19 +171,21 @@ class TimeStepLimiter:
     switch that lets a user (or a test) drive the scheme past its limit on purpose."""
 
     def __init__(self, model, cfl: float = 0.25, force: float = 0.25, viscous: float = 0.125,
-                 fixed_dt: float | None = None, limiter: bool = True):
+                 fixed_dt: float | None = None, limiter: bool = True,
+                 cfl_stable_max: float = CFL_STABLE_MAX):
         self.model = model
         self.requested_cfl = cfl
         self.cfl_capped = False
-        if limiter and cfl > CFL_STABLE_MAX:
+        cap = cfl_stable_max
+        if limiter and cfl > cap:
             import warnings
 
             warnings.warn(f"requested cfl={cfl} is above this scheme's stable limit "
-                          f"{CFL_STABLE_MAX}; using {CFL_STABLE_MAX} (dt_limiter=off to force)",
+                          f"{cap}; using {cap} (dt_limiter=off to force)",
                           stacklevel=2)
-            print(f"tisph: warning: cfl={cfl} is above the stable limit {CFL_STABLE_MAX}; "
-                  f"using {CFL_STABLE_MAX} (set dt_limiter=off to force it)", file=sys.stderr)
-            cfl = CFL_STABLE_MAX
+            print(f"tisph: warning: cfl={cfl} is above the stable limit {cap}; "
+                  f"using {cap} (set dt_limiter=off to force it)", file=sys.stderr)
+            cfl = cap
             self.cfl_capped = True
         self.c = {"cfl": cfl, "force": force, "viscous": viscous}
         self.fixed_dt = fixed_dt

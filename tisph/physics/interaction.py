@@ -34,6 +34,16 @@ class FusedInteraction:
         self.density_terms = list(density_terms)
         self.force_terms = list(force_terms)
         self.particle_terms = list(particle_terms)
+        # the combined pass can fold the time-step maxima (|v|, |a| of fluid) into ``red``,
+        # which saves the integrator a reduction kernel a step; set by the integrator
+        self.reduce_into = None
+        self.reducing = False
+
+    def fuse_reductions(self, red) -> None:
+        """Before the first call of ``combined_pass``: also write max |v| and max |a| over
+        fluid into red[0], red[1] (red[2], max ν_T, is left at 0)."""
+        self.reduce_into = red
+        self.reducing = True
 
     @ti.kernel
     def density_pass(self):
@@ -53,7 +63,7 @@ class FusedInteraction:
                     for t in ti.static(self.density_terms):
                         drho += t.density_rate(i, j, xij, r, gw)
                     if ti.static(len(self.gradient_terms) > 0):
-                        vj = self.wall.neighbour_velocity(j)
+                        vj = self.wall.neighbour_velocity(j, s.v)
                         grad += (s.m[j] / s.rho[j]) * (vj - vi).outer_product(gw)
             s.drho[i] = drho
             for t in ti.static(self.gradient_terms):
@@ -77,6 +87,51 @@ class FusedInteraction:
                 for t in ti.static(self.particle_terms):
                     acc += t.particle_acceleration(i)
             s.acc[i] = acc
+
+    @ti.kernel
+    def combined_pass(self):
+        """Every pair term in one sweep (the one-sweep leapfrog, ``physics/verlet.py``): the
+        density rate, the velocity gradient and the acceleration at the same state. The
+        dissipative terms read the previous level themselves (``model.dissipation_*``)."""
+        s = self.state
+        # kernel-scope accumulators: Taichi reduces them per thread (an atomic on a field
+        # element in the loop is a contended compare-and-swap per particle: measured slower)
+        vmax = 0.0
+        amax = 0.0
+        for i in range(s.n):
+            k = s.kind[i]
+            drho = 0.0
+            acc = ti.Vector.zero(float, s.dim)
+            grad = ti.Matrix.zero(float, s.dim, s.dim)
+            if k == FLUID or k == INLET or k == OUTLET:
+                xi = s.x[i]
+                vi = s.v[i]
+                for n in range(self.nbrs.nbr_count[i]):
+                    j = self.nbrs.nbr[i, n]
+                    xij = self.nbrs.delta(xi, s.x[j])
+                    r = xij.norm()
+                    gw = self.kernel.grad(xij, r)
+                    for t in ti.static(self.density_terms):
+                        drho += t.density_rate(i, j, xij, r, gw)
+                    if ti.static(len(self.gradient_terms) > 0):
+                        vj = self.wall.neighbour_velocity(j, s.v)
+                        grad += (s.m[j] / s.rho[j]) * (vj - vi).outer_product(gw)
+                    for t in ti.static(self.force_terms):
+                        acc += t.acceleration(i, j, xij, r, gw)
+                for t in ti.static(self.particle_terms):
+                    acc += t.particle_acceleration(i)
+            s.drho[i] = drho
+            s.acc[i] = acc
+            for t in ti.static(self.gradient_terms):
+                t.use_velocity_gradient(i, grad)
+            if ti.static(self.reducing):
+                if k == FLUID:
+                    ti.atomic_max(vmax, s.v[i].norm())
+                    ti.atomic_max(amax, acc.norm())
+        if ti.static(self.reducing):
+            self.reduce_into[0] = vmax
+            self.reduce_into[1] = amax
+            self.reduce_into[2] = 0.0
 
     def describe(self) -> dict:
         return {"density_terms": [t.name for t in self.density_terms],

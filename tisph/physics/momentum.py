@@ -120,6 +120,7 @@ class ClearyViscosity(Effect):
         self.eta2 = self.eta2_factor * model.h ** 2
         self.wall = model.wall
         self.turbulence = model.turbulence
+        self.vel = model.dissipation_velocity  # v^n, or v^{n-1} under physics/verlet.py
 
     def force_terms(self):
         return [self]
@@ -132,7 +133,7 @@ class ClearyViscosity(Effect):
     @ti.func
     def neighbour_velocity(self, j):
         """v_j, or the wall treatment's no-slip velocity for a wall particle."""
-        return self.wall.neighbour_velocity(j)
+        return self.wall.neighbour_velocity(j, self.vel)
 
     @ti.func
     def acceleration(self, i, j, xij, r, gw):
@@ -140,7 +141,7 @@ class ClearyViscosity(Effect):
         mu_a = self.dynamic_viscosity(i)
         mu_b = self.dynamic_viscosity(j)
         is_wall = s.kind[j] == WALL
-        vij = s.v[i] - self.neighbour_velocity(j)
+        vij = self.vel[i] - self.neighbour_velocity(j)
         mu_h = 4.0 * mu_a * mu_b / (mu_a + mu_b + 1e-30)
         a = (s.m[j] * self.xi * mu_h / (s.rho[i] * s.rho[j]) * vij.dot(xij)
              / (r * r + self.eta2)) * gw
@@ -194,7 +195,7 @@ class MorrisViscosity(ClearyViscosity):
         mu_b = self.dynamic_viscosity(j)
         is_wall = s.kind[j] == WALL
         a = (self.scale * s.m[j] * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
-             / (r * r + self.eta2)) * (s.v[i] - self.neighbour_velocity(j))
+             / (r * r + self.eta2)) * (self.vel[i] - self.neighbour_velocity(j))
         if ti.static(self.skip_walls):
             if is_wall:
                 a = ti.Vector.zero(float, s.dim)

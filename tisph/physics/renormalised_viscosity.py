@@ -71,7 +71,7 @@ class RenormalisedMorrisViscosity(MorrisViscosity):
         mu_b = self.dynamic_viscosity(j)
         scale = 2.0 / (self.lam[i] + self.lam[j])
         return (scale * s.m[j] * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
-                / (r * r + self.eta2)) * (s.v[i] - self.neighbour_velocity(j))
+                / (r * r + self.eta2)) * (self.vel[i] - self.neighbour_velocity(j))
 
     def describe(self):
         out = super().describe()

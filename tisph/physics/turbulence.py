@@ -34,6 +34,13 @@ class SmagorinskyViscosity(Effect):
     def allocate(self, model) -> None:
         self.nu_t = model.state.add("eddy_viscosity", (), self.name,
                                     "kinematic eddy viscosity nu_T (paper eq. 7)")
+        # one-sweep leapfrog (physics/verlet.py): the sweep that sums the strain rate also
+        # reads nu_T of the neighbours, so the new values go to a second field and replace
+        # the old after the sweep (the term is lagged a step there anyway)
+        self.staged = model.single_sweep
+        self.nu_t_new = (model.state.add("eddy_viscosity_next", (), self.name,
+                                         "nu_T summed in this sweep, used from the next")
+                         if self.staged else self.nu_t)
 
     def setup(self, model) -> None:
         self.state = model.state
@@ -52,7 +59,20 @@ class SmagorinskyViscosity(Effect):
         """ν_T of particle i from the SPH velocity gradient the density pass summed (zero for
         wall and spare particles, whose gradient is not summed)."""
         sbar = 0.5 * (grad + grad.transpose())
-        self.nu_t[i] = self.coef * ti.sqrt(2.0 * (sbar * sbar).sum())
+        self.nu_t_new[i] = self.coef * ti.sqrt(2.0 * (sbar * sbar).sum())
+
+    @ti.kernel
+    def _commit(self):
+        for i in range(self.state.n):
+            self.nu_t[i] = self.nu_t_new[i]
+
+    def passes(self):
+        from .effect import Pass
+
+        if not self.staged:
+            return []
+        return [Pass("eddy_viscosity_commit", "post_rates", lambda model, dt: self._commit(),
+                     "nu_T of this sweep replaces the last (used by the next sweep)")]
 
     def velocity_gradient_terms(self):
         return [self]

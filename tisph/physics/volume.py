@@ -40,6 +40,7 @@ class VolumeConstraint(Effect):
 
     def setup(self, model) -> None:
         self.state = model.state
+        self.lagged = model.state.has("rho_prev")
         self.vol = ti.field(ti.f64, shape=())
         self.volume0 = self._volume()
         if not self.volume0 > 0:
@@ -64,6 +65,8 @@ class VolumeConstraint(Effect):
         for i in range(s.n):
             if s.kind[i] == FLUID:
                 s.rho[i] *= f
+                if ti.static(self.lagged):
+                    s.rho_prev[i] *= f  # keep the leapfrog's two levels consistent
 
     def _run(self, model, dt):
         f = self._volume() / self.volume0

@@ -36,14 +36,17 @@ class GeneralisedWall(Effect):
         self.nbrs = model.nbrs
         self.kernel = model.kernel
         self.eos = model.eos
+        # the ghost velocity feeds the viscous term, so it is extrapolated from the level that
+        # term reads (the previous one under the one-sweep leapfrog, physics/verlet.py)
+        self.vel = model.dissipation_velocity
         if self.g is None:
             self.g = [0.0] * model.dim
 
     @ti.func
-    def neighbour_velocity(self, j):
-        """The velocity neighbour j lends to a viscous or gradient sum: its own, or for a wall
-        particle the no-slip ghost velocity (Adami eq. 22)."""
-        vj = self.state.v[j]
+    def neighbour_velocity(self, j, v):
+        """The velocity neighbour j lends to a viscous or gradient sum over the velocity field
+        ``v``: its own, or for a wall particle the no-slip ghost velocity (Adami eq. 22)."""
+        vj = v[j]
         if self.state.kind[j] == WALL:
             vj = self.v_ghost[j]
         return vj
@@ -67,7 +70,7 @@ class GeneralisedWall(Effect):
                         sw += wgt
                         sp += s.p[f] * wgt
                         srx += s.rho[f] * xwf * wgt
-                        sv += s.v[f] * wgt
+                        sv += self.vel[f] * wgt
                 g = ti.Vector(self.g, dt=float)
                 if sw > 0.0:
                     pw = (sp + g.dot(srx)) / sw
@@ -106,8 +109,8 @@ class RepulsiveWall(Effect):
         self.state = model.state
 
     @ti.func
-    def neighbour_velocity(self, j):
-        return self.state.v[j]
+    def neighbour_velocity(self, j, v):
+        return v[j]
 
     def force_terms(self):
         return [self]

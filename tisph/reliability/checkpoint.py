@@ -35,6 +35,8 @@ def _stateful(sim):
         if hasattr(e, "state_dict"):
             out.append((f"effect:{e.name}", e))
     out.append(("neighbours", sim.model.nbrs))
+    if hasattr(sim.model.integrator, "state_dict"):
+        out.append(("integrator", sim.model.integrator))
     return out
 
 
@@ -145,6 +147,6 @@ def restore(sim, ck: dict) -> None:
     # the rates (acc, drho) and the neighbour list come back as saved, so the resumed run
     # continues bit for bit (the binning is deterministic)
     model.dt = float(a["dt"])
-    model.reductions = model.integrator.reductions()
+    model.reductions = model.integrator.reductions(fresh=True)
     model.limiter(model.reductions)
     model.primed = True
