@@ -138,13 +138,18 @@ class ClearyViscosity(Effect):
     @ti.func
     def acceleration(self, i, j, xij, r, gw):
         s = self.state
-        mu_a = self.dynamic_viscosity(i)
-        mu_b = self.dynamic_viscosity(j)
         is_wall = s.kind[j] == WALL
         vij = self.vel[i] - self.neighbour_velocity(j)
-        mu_h = 4.0 * mu_a * mu_b / (mu_a + mu_b + 1e-30)
-        a = (s.m[j] * self.xi * mu_h / (s.rho[i] * s.rho[j]) * vij.dot(xij)
-             / (r * r + self.eta2)) * gw
+        # 4 μ_a μ_b / ((μ_a + μ_b) ρ_a ρ_b); with a constant ν (no eddy viscosity) this is
+        # 4 ν / (ρ_a + ρ_b): one division a pair instead of three
+        coef = 0.0
+        if ti.static(self.turbulence.name == "none"):
+            coef = 4.0 * self.nu / (s.rho[i] + s.rho[j])
+        else:
+            mu_a = self.dynamic_viscosity(i)
+            mu_b = self.dynamic_viscosity(j)
+            coef = 4.0 * mu_a * mu_b / ((mu_a + mu_b + 1e-30) * (s.rho[i] * s.rho[j]))
+        a = (s.m[j] * self.xi * coef * vij.dot(xij) / (r * r + self.eta2)) * gw
         if ti.static(self.skip_walls):
             if is_wall:
                 a = ti.Vector.zero(float, s.dim)
