@@ -2,6 +2,9 @@
 versions of the code can be compared on the same machine minutes apart (A/B):
 
     python benchmarks/bfs_step_cost.py /path/to/old/tree /path/to/new/tree [...]
+    python benchmarks/bfs_step_cost.py TREE@integrator=kdk TREE@integrator=verlet
+
+A ``@name=value,name=value`` suffix sets scene parameters for that entry.
 
 Each tree runs in its own Python process (a fresh Taichi): 50 warm-up steps, then the median
 of 3 blocks of 200 steps. Interleave the trees (old new old new) on a noisy machine.
@@ -18,7 +21,11 @@ from tisph import backend
 backend.init("cpu", "f32")
 from tisph.cases.bfs import BackwardFacingStep
 from tisph.model import Model
-m = Model(BackwardFacingStep({}).build())
+params = {}
+for kv in sys.argv[2].split(",") if sys.argv[2] else []:
+    k, v = kv.split("=", 1)
+    params[k] = v
+m = Model(BackwardFacingStep(params).build())
 m.prime()
 for _ in range(50):
     m.step(m.dt); m.next_dt()
@@ -29,7 +36,7 @@ for _ in range(3):
         m.step(m.dt); m.next_dt()
     ti.sync(); walls.append(time.perf_counter() - t0)
 w = statistics.median(walls)
-print(f"{sys.argv[1]}: {m.state.n} particles, {w / 200 * 1e3:.3f} ms/step, "
+print(f"{sys.argv[1]} {sys.argv[2]}: {m.state.n} particles, {w / 200 * 1e3:.3f} ms/step, "
       f"{m.state.n * 200 / w / 1e6:.3f} M particle-steps/s")
 """
 
@@ -37,10 +44,12 @@ print(f"{sys.argv[1]}: {m.state.n} particles, {w / 200 * 1e3:.3f} ms/step, "
 def main() -> None:
     if len(sys.argv) < 2:
         raise SystemExit(__doc__)
-    for tree in sys.argv[1:]:
-        r = subprocess.run([sys.executable, "-c", CHILD, tree], capture_output=True, text=True)
+    for entry in sys.argv[1:]:
+        tree, _, params = entry.partition("@")
+        r = subprocess.run([sys.executable, "-c", CHILD, tree, params], capture_output=True,
+                           text=True)
         print(r.stdout.strip().splitlines()[-1] if r.returncode == 0 else
-              f"{tree}: failed: {r.stderr.strip().splitlines()[-1:]}")
+              f"{entry}: failed: {r.stderr.strip().splitlines()[-1:]}")
 
 
 if __name__ == "__main__":

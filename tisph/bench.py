@@ -32,7 +32,8 @@ def ladder(scene: str, quick: bool) -> list[dict]:
         res = [8, 12, 16, 24] if quick else [10, 20, 30, 40, 60]
         t_end = 0.5 if quick else 1.0
         var = [{"kernel": "cubic", "h_ratio": 1.2}, {"h_ratio": 1.6}, {"wall": "repulsive"},
-               {"density_diffusion": False}, {"viscosity": "cleary"}, {"precision": "f64"}]
+               {"density_diffusion": False}, {"viscosity": "cleary"}, {"precision": "f64"},
+               {"integrator": "verlet"}]
     elif scene == "couette":
         res = [8, 12, 16, 24] if quick else [10, 20, 30, 40]
         t_end = 0.5 if quick else 1.0
@@ -41,7 +42,7 @@ def ladder(scene: str, quick: bool) -> list[dict]:
         res = [16, 24, 32, 48] if quick else [25, 50, 75, 100]
         t_end = 0.3 if quick else 1.0
         var = [{"kernel": "cubic", "h_ratio": 1.2}, {"density_diffusion": False},
-               {"precision": "f64"}]
+               {"precision": "f64"}, {"integrator": "verlet"}]
     elif scene == "cavity":
         res = [12, 16, 20, 24] if quick else [20, 30, 40, 60]
         t_end = 2.0 if quick else 20.0

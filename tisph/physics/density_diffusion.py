@@ -36,8 +36,9 @@ class DensityDiffusion(Effect):
     @ti.func
     def density_rate(self, i, j, xij, r, gw):
         s = self.state
-        d = (self.coef * (self.dens[i] - self.dens[j]) * xij.dot(gw) / (r * r + self.eta2)
-             * s.m[j] / s.rho[j])
+        # one division a pair (divisions dominate the cost of a pair term)
+        d = (self.coef * (self.dens[i] - self.dens[j]) * xij.dot(gw) * s.m[j]
+             / ((r * r + self.eta2) * s.rho[j]))
         if ti.static(not self.include_walls):
             if s.kind[j] == WALL:
                 d = 0.0

@@ -15,6 +15,11 @@ v'_{n+1} = v'_n + Δt A ρ'_n, ρ'_{n+1} = ρ'_n + Δt D v'_n, which amplifies e
 √(1 + (ωΔt)²) a step. It blew up the jet of the BFS at CFL 0.25 (measured); this ordering is
 the stable symplectic-Euler pairing of (ρ, v) for ωΔt < 2. The cost is a second, lighter
 neighbour pass (continuity, δ-SPH, and the velocity gradient when an effect needs one).
+``integrator=verlet`` (``verlet.py``) is the one-sweep alternative: DualSPHysics' leapfrog
+with the dissipative terms lagged a step, stable for ωΔt < 1 and half the viscous Δt bound.
+
+Each integrator owns the order of the passes in a step (``prime``, ``step``, ``pipeline``);
+the model only hands it the passes the scene's effects registered at each stage.
 
 Time step (Adami et al. 2012 eq. 36–38; Monaghan 1992):
     Δt = min( C_cfl h/(c_s + |v|_max),  C_f √(h/|a|_max),  C_ν h²/(ν + ν_T,max), effect limits )

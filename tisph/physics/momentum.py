@@ -140,16 +140,20 @@ class ClearyViscosity(Effect):
         s = self.state
         is_wall = s.kind[j] == WALL
         vij = self.vel[i] - self.neighbour_velocity(j)
-        # 4 μ_a μ_b / ((μ_a + μ_b) ρ_a ρ_b); with a constant ν (no eddy viscosity) this is
-        # 4 ν / (ρ_a + ρ_b): one division a pair instead of three
-        coef = 0.0
+        # 4 μ_a μ_b / ((μ_a + μ_b) ρ_a ρ_b (r² + η²)) as one division (divisions dominate a
+        # pair's cost); with a constant ν (no eddy viscosity) 4 μ_a μ_b/((μ_a + μ_b) ρ_a ρ_b)
+        # is 4 ν/(ρ_a + ρ_b)
+        num = 0.0
+        den = 0.0
         if ti.static(self.turbulence.name == "none"):
-            coef = 4.0 * self.nu / (s.rho[i] + s.rho[j])
+            num = 4.0 * self.nu
+            den = s.rho[i] + s.rho[j]
         else:
             mu_a = self.dynamic_viscosity(i)
             mu_b = self.dynamic_viscosity(j)
-            coef = 4.0 * mu_a * mu_b / ((mu_a + mu_b + 1e-30) * (s.rho[i] * s.rho[j]))
-        a = (s.m[j] * self.xi * coef * vij.dot(xij) / (r * r + self.eta2)) * gw
+            num = 4.0 * mu_a * mu_b
+            den = (mu_a + mu_b + 1e-30) * (s.rho[i] * s.rho[j])
+        a = (s.m[j] * self.xi * num * vij.dot(xij) / (den * (r * r + self.eta2))) * gw
         if ti.static(self.skip_walls):
             if is_wall:
                 a = ti.Vector.zero(float, s.dim)
