@@ -46,6 +46,37 @@ viscous-limited; the 13k and 43k rows are CFL-limited either way. Over one commo
 """
 
 
+def row_from_summary(s: dict, particles: str, models: bool, out: Path, extra: list) -> dict:
+    return {"particles": s["particles"], "preset": particles, "sps": models,
+            "wall_function": models, "reattachment_length": s.get("reattachment_length"),
+            "reattachment_interval": s.get("reattachment_interval"),
+            "averaging_window": s.get("metrics", {}).get("averaging_window"),
+            "density_variation": s.get("density_variation"),
+            "mass_flux_balance": s.get("mass_flux_balance"),
+            "steps": s["steps"], "sim_time": s["sim_time"], "wall_seconds": s["wall_seconds"],
+            "particle_steps_per_second": s["particle_steps_per_second"],
+            "arch": s["arch"], "precision": s["precision"], "run_dir": str(out.relative_to(ROOT)),
+            "extra": extra}
+
+
+def existing_row(run_dir: Path, preset: str, note: str) -> dict:
+    """A row from a finished run directory (e.g. one extended with ``tisph resume --t-end``):
+    its ``--set`` options are read from scene.json and listed with ``note``."""
+    s = json.loads((run_dir / "summary.json").read_text())
+    params = json.loads((run_dir / "scene.json").read_text())["params"]
+    from tisph.cases.bfs import BackwardFacingStep
+
+    defaults = {k: p.default for k, p in BackwardFacingStep.all_parameters().items()}
+    skip = {"resolution", "t_end"}
+    extra = [f"{k}={v}" for k, v in sorted(params.items())
+             if k in defaults and k not in skip and v != defaults[k]
+             and k not in ("sps", "wall_function")]
+    if note:
+        extra.append(note)
+    models = bool(params.get("sps", True)) and bool(params.get("wall_function", True))
+    return row_from_summary(s, preset, models, run_dir.resolve(), extra)
+
+
 def run_row(particles: str, models: bool, t_end: float, arch: str, extra: list) -> dict:
     tag = f"bfs_{particles}_{'sps_wf' if models else 'standard'}" + "".join(
         "_" + e.replace("=", "") for e in extra)
@@ -66,16 +97,7 @@ def run_row(particles: str, models: bool, t_end: float, arch: str, extra: list) 
         print("running:", " ".join(cmd), flush=True)
         subprocess.run(cmd, check=True, cwd=ROOT)
         s = json.loads((out / "summary.json").read_text())
-    return {"particles": s["particles"], "preset": particles, "sps": models,
-            "wall_function": models, "reattachment_length": s.get("reattachment_length"),
-            "reattachment_interval": s.get("reattachment_interval"),
-            "averaging_window": s.get("metrics", {}).get("averaging_window"),
-            "density_variation": s.get("density_variation"),
-            "mass_flux_balance": s.get("mass_flux_balance"),
-            "steps": s["steps"], "sim_time": s["sim_time"], "wall_seconds": s["wall_seconds"],
-            "particle_steps_per_second": s["particle_steps_per_second"],
-            "arch": s["arch"], "precision": s["precision"], "run_dir": str(out.relative_to(ROOT)),
-            "extra": extra}
+    return row_from_summary(s, particles, models, out, extra)
 
 
 def markdown(rows: list) -> str:
@@ -105,25 +127,32 @@ def main() -> None:
     ap.add_argument("--t-end", type=float, default=30.0)
     ap.add_argument("--arch", default="cpu")
     ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--add-run", type=Path, help="add the row of this finished run directory "
+                    "instead of running (with --preset and --note)")
+    ap.add_argument("--preset", default="", help="--add-run: the row's preset label")
+    ap.add_argument("--note", default="", help="--add-run: appended to the row's options")
     a = ap.parse_args()
     old = json.loads(RESULTS.read_text())["rows"] if RESULTS.exists() else []
     rows = []
-    for p in a.rows.split(","):
-        for models in {"both": (False, True), "on": (True,), "off": (False,)}[a.models]:
-            r = run_row(p, models, a.t_end, a.arch, a.set)
-            old = [o for o in old if not (o["preset"] == r["preset"] and o["sps"] == r["sps"]
-                                          and o.get("extra", []) == r["extra"])]
-            rows.append(r)
-            allrows = sorted(old + rows, key=lambda o: (o["particles"], o["sps"]))
-            RESULTS.parent.mkdir(parents=True, exist_ok=True)
-            RESULTS.write_text(json.dumps({"command": " ".join(sys.argv), "machine":
-                                           platform.platform(), "date":
-                                           time.strftime("%Y-%m-%d %H:%M"),
-                                           "rows": allrows}, indent=2))
-            RESULTS.with_suffix(".md").write_text(
-                f"Last command: `{' '.join(sys.argv)}`, machine {platform.platform()}\n\n"
-                + HEADER + "\n" + markdown(allrows))
-            print(json.dumps(r), flush=True)
+    jobs = ([(None, None)] if a.add_run else
+            [(p, m) for p in a.rows.split(",")
+             for m in {"both": (False, True), "on": (True,), "off": (False,)}[a.models]])
+    for p, models in jobs:
+        r = (existing_row(a.add_run, a.preset, a.note) if a.add_run
+             else run_row(p, models, a.t_end, a.arch, a.set))
+        old = [o for o in old if not (o["preset"] == r["preset"] and o["sps"] == r["sps"]
+                                      and o.get("extra", []) == r["extra"])]
+        rows.append(r)
+        allrows = sorted(old + rows, key=lambda o: (o["particles"], o["sps"]))
+        RESULTS.parent.mkdir(parents=True, exist_ok=True)
+        RESULTS.write_text(json.dumps({"command": " ".join(sys.argv), "machine":
+                                       platform.platform(), "date":
+                                       time.strftime("%Y-%m-%d %H:%M"),
+                                       "rows": allrows}, indent=2))
+        RESULTS.with_suffix(".md").write_text(
+            f"Last command: `{' '.join(sys.argv)}`, machine {platform.platform()}\n\n"
+            + HEADER + "\n" + markdown(allrows))
+        print(json.dumps(r), flush=True)
 
 
 if __name__ == "__main__":

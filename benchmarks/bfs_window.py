@@ -2,7 +2,7 @@
 batch means saved in its ``mean_field.h5`` (so runs of different lengths can be compared
 over the same window).
 
-    python benchmarks/bfs_window.py RUN_DIR [RUN_DIR ...] --from 16 --to 25
+    python benchmarks/bfs_window.py RUN_DIR [RUN_DIR ...] --from 16 --to 25 [--merge 2]
 
 For each run: the batches whose start lies in [from, to) are averaged (they span equal times),
 x_R/h is taken from that average (Ting et al. 2006 Sec. 6: the zero of mean u along the first
@@ -26,7 +26,7 @@ from tisph.cases import get_scene  # noqa: E402
 from tisph.run import load_json  # noqa: E402
 
 
-def window_reattachment(run_dir: Path, t_from: float, t_to: float) -> dict:
+def window_reattachment(run_dir: Path, t_from: float, t_to: float, merge: int = 1) -> dict:
     meta = load_json(run_dir / "scene.json")
     scene = get_scene(meta["scene"])(meta["params"])
     h = scene.h_step
@@ -44,10 +44,16 @@ def window_reattachment(run_dir: Path, t_from: float, t_to: float) -> dict:
     fluid = np.logical_and.reduce(fl)
     u = np.mean(us, axis=0)
     xr = mean_reattachment_length(xs, ys, u, fluid, h)
-    vals = np.array([mean_reattachment_length(xs, ys, b, m, h) for b, m in zip(us, fl)])
+    # batches merged ``merge`` at a time (longer batches are less correlated with each other)
+    groups = [(np.mean(us[k:k + merge], axis=0), np.logical_and.reduce(fl[k:k + merge]))
+              for k in range(0, len(us) - merge + 1, merge)]
+    vals = np.array([mean_reattachment_length(xs, ys, b, m, h) for b, m in groups])
     vals = vals[np.isfinite(vals)]
     ci = batch_means_interval(vals, n_batches=len(vals))
+    d = vals - vals.mean()
+    lag1 = float(np.sum(d[1:] * d[:-1]) / np.sum(d * d)) if len(vals) > 2 else float("nan")
     return {"run": run_dir.name, "window": [t_from, t_to], "batches": len(us),
+            "merged_batches": len(vals), "lag1_autocorrelation": lag1,
             "reattachment_length": float(xr), "interval": float(ci["half_width"])}
 
 
@@ -56,11 +62,15 @@ def main() -> None:
     p.add_argument("runs", nargs="+", type=Path)
     p.add_argument("--from", dest="t_from", type=float, required=True)
     p.add_argument("--to", dest="t_to", type=float, required=True)
+    p.add_argument("--merge", type=int, default=1,
+                   help="merge this many consecutive batches for the interval")
     a = p.parse_args()
     for r in a.runs:
-        w = window_reattachment(r, a.t_from, a.t_to)
+        w = window_reattachment(r, a.t_from, a.t_to, a.merge)
         print(f"{w['run']}: x_R/h = {w['reattachment_length']:.3f} ± {w['interval']:.3f} "
-              f"over t {a.t_from:g}-{a.t_to:g} ({w['batches']} batches)")
+              f"over t {a.t_from:g}-{a.t_to:g} ({w['batches']} batches, "
+              f"{w['merged_batches']} after merging {a.merge}; lag-1 autocorrelation of the "
+              f"batch values {w['lag1_autocorrelation']:+.2f})")
 
 
 if __name__ == "__main__":

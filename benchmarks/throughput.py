@@ -187,12 +187,15 @@ def main() -> None:
             print(f"tisph  N={acc['N']:>7d} {acc['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
                   "(taylor-green defaults: h=1.6dx, shifting, renormalised viscosity)", flush=True)
         if a.bare:
-            b = run_tisph(nx, a.steps, BARE)
-            b.update(arch=a.arch, mode="bare-step configuration (h = 1.3 dx, no delta-SPH)")
-            rows.append(b)
-            print(f"tisph  N={b['N']:>7d} {b['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
-                  f"(bare-step configuration, {b['mean_neighbours']:.1f} list entries; the "
-                  "note's bare step: 18 M on 2 threads)", flush=True)
+            for integ in a.integrators.split(","):
+                b = run_tisph(nx, a.steps, {**BARE, "integrator": integ})
+                b.update(arch=a.arch, integrator=integ,
+                         mode=f"bare-step configuration (h = 1.3 dx, no delta-SPH), {integ}")
+                rows.append(b)
+                print(f"tisph  N={b['N']:>7d} {b['psteps_per_s'] / 1e6:6.2f} M "
+                      f"particle-steps/s (bare-step configuration, {integ}, "
+                      f"{b['mean_neighbours']:.1f} list entries; the note's bare step: 18 M "
+                      "on 2 threads)", flush=True)
         plain = {}
         for integ in a.integrators.split(","):
             r = run_tisph(nx, a.steps, {**PLAIN, "integrator": integ})
