@@ -348,9 +348,11 @@ def test_generalised_wall_holds_a_hydrostatic_column():
     assert np.max(np.abs(a[near_floor, 1] - ref)) < 0.02 * g  # measured 1.3 %
 
 
-def test_three_dimensional_step_conserves_momentum():
-    """The same passes in 3D (dimension-generic kernels): a disordered periodic box keeps its
-    total momentum to round-off and its density near ρ0 over 50 steps."""
+@pytest.mark.parametrize("integrator", ["kdk", "verlet"])
+def test_three_dimensional_step_conserves_momentum(integrator):
+    """The same passes in 3D (dimension-generic kernels), with either integrator: a
+    disordered periodic box keeps its total momentum to round-off and its density near ρ0
+    over 50 steps."""
     rng = np.random.default_rng(5)
     n = 12
     dx = 1.0 / n
@@ -362,7 +364,8 @@ def test_three_dimensional_step_conserves_momentum():
     eff = [ContinuityEquation(), DensityDiffusion(0.1), PressureGradient(),
            ClearyViscosity(0.01)]
     spec = ModelSpec(dim=3, dx=dx, h=1.3 * dx, domain=Domain([0, 0, 0], [1, 1, 1], [True] * 3),
-                     particles=parts, eos=TaitEOS(1.0, 10.0), effects=eff)
+                     particles=parts, eos=TaitEOS(1.0, 10.0), effects=eff,
+                     integrator=integrator)
     m = Model(spec)
     m.prime()
     assert abs(m.effects[-1].xi - 5.0 / lattice_viscosity_factor(m.kernel, dx, "cleary")) < 1e-9
