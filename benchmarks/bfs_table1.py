@@ -43,6 +43,17 @@ time includes about 25 minutes of CPU shared with tests and CI. dt_viscous=0.25 
 viscous-limited; the 13k and 43k rows are CFL-limited either way. Over one common window
 (`python benchmarks/bfs_window.py RUN... --from 16 --to 25`): 6.39 ± 0.35 (43k), 7.35 ± 0.51
 (160k).
+
+Longer averages (session of 2026-12-12 afternoon, same code 3ee3067 in a worktree): copies of
+the 43k and 160k runs were continued with `python -m tisph resume RUN --t-end 40` and
+`--t-end 35` (rows marked "resumed"; added with `python benchmarks/bfs_table1.py --add-run RUN
+--preset 40k|160k --note ...`). The steadiness check, re-run on the longer probe records, put
+the averaging start at t = 20 (43k) and 16.55 (160k): 6.77 ± 0.16 and 7.23 ± 0.24, 6.8 %
+apart. Over common windows (`bfs_window.py`): t 14–35 6.59 / 7.22, 16–35 6.58 / 7.21,
+20–35 6.77 / 7.25, 25–35 6.88 / 7.10; the early window 14–25 (6.42 / 7.31) was the low one
+at 43k, whose instantaneous x_R/h swings 6.2–7.6 over 2–6 time units. The 160k extension's
+wall time includes about 20 minutes paused (SIGSTOP, while benchmarks ran) and CPU shared with
+tests.
 """
 
 
