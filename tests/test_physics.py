@@ -19,7 +19,7 @@ from tisph.physics.wall_function import WallFunction, friction_velocity, wall_ke
 
 
 def lattice_model(n=30, effects=(), periodic=(False, False), v=None, rho=None, extra=None,
-                  turbulence=None, eos=None):
+                  turbulence=None, eos=None, integrator="kdk"):
     dx = 1.0 / n
     x = lattice([0, 0], [1, 1], dx)
     N = len(x)
@@ -31,7 +31,8 @@ def lattice_model(n=30, effects=(), periodic=(False, False), v=None, rho=None, e
     if parts["m"] is None:  # consistent masses m = ρ dx²
         parts["m"] = parts["rho"] * dx * dx
     spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx, domain=Domain([0, 0], [1, 1], list(periodic)),
-                     particles=parts, eos=eos, effects=list(effects), turbulence=turbulence)
+                     particles=parts, eos=eos, effects=list(effects), turbulence=turbulence,
+                     integrator=integrator)
     m = Model(spec)
     m.prime()
     return m
@@ -113,9 +114,12 @@ def test_continuity_uniform_and_linear_velocity():
     assert np.max(np.abs(d + lam_g() * eps)) < 0.002 * eps  # dρ/dt = −ρ ∇·v
 
 
-def test_momentum_conserved_in_periodic_box():
+@pytest.mark.parametrize("integrator", ["kdk", "verlet"])
+def test_momentum_conserved_in_periodic_box(integrator):
     """Pressure + viscosity + δ-SPH are pairwise antisymmetric: total momentum stays
-    constant to round-off (f32) over 200 steps of a disordered, moving box."""
+    constant to round-off (f32) over 200 steps of a disordered, moving box (with the
+    one-sweep leapfrog too: each level is updated by sums of the same antisymmetric terms,
+    Euler steps included)."""
     rng = np.random.default_rng(11)
 
     def vel(x):
@@ -124,7 +128,8 @@ def test_momentum_conserved_in_periodic_box():
     eff = [ContinuityEquation(), DensityDiffusion(0.1), PressureGradient(),
            ClearyViscosity(0.01)]
     m = lattice_model(32, eff, periodic=(True, True), v=vel,
-                      rho=lambda x: 1.0 + 0.005 * rng.standard_normal(len(x)))
+                      rho=lambda x: 1.0 + 0.005 * rng.standard_normal(len(x)),
+                      integrator=integrator)
     mass = m.state.m.to_numpy()
     p0 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
     scale = np.sum(mass * np.linalg.norm(m.state.v.to_numpy(), axis=1))

@@ -119,11 +119,13 @@ def kill_mid_run(args, run, min_iteration):
     assert not (run / "summary.json").exists()
 
 
-def test_poiseuille_killed_and_resumed_matches_uninterrupted(tmp_path):
+@pytest.mark.parametrize("integrator", ["kdk", "verlet"])
+def test_poiseuille_killed_and_resumed_matches_uninterrupted(tmp_path, integrator):
     """Bit-reproducible: the resumed run ends in the same state as one never interrupted
-    (tolerance 1e-6, i.e. f32 round-off; measured: identical)."""
+    (tolerance 1e-6, i.e. f32 round-off; measured: identical). With the one-sweep leapfrog the
+    previous level and the step counter (Euler steps every 40) come back from the checkpoint."""
     base = ["poiseuille", "--quiet", "--no-render", "--t-end", "3", "--checkpoint-every",
-            "100", "--set", "resolution=12"]
+            "100", "--set", "resolution=12", "--set", f"integrator={integrator}"]
     ref = tmp_path / "ref"
     assert tisph(*base, "--out", str(ref)).returncode == 0
     run = tmp_path / "run"

@@ -1,24 +1,21 @@
 """The one-sweep leapfrog (``integrator=verlet``, ``tisph/physics/verlet.py``): it meets the
-same analytic targets as the two-sweep default, conserves momentum, reads the previous level
-in its dissipative terms, refuses an unstable viscous dt, and resumes bit for bit."""
+same analytic targets as the two-sweep default, reads the previous level in its dissipative
+terms and refuses an unstable viscous dt. Momentum conservation (2D and 3D) and the exact
+resume are the engine's tests, run with both integrators (``test_physics.py``,
+``test_reliability.py``)."""
 
-import json
 
 import numpy as np
 import pytest
 
 from tests.conftest import run_scene_inline
 from tests.test_physics import lattice_model
-from tests.test_reliability import final_state, kill_mid_run, tisph
+from tests.test_reliability import tisph
 from tisph.cases.channel import Poiseuille
 from tisph.cases.taylor_green import TaylorGreen
 from tisph.errors import UserError
-from tisph.fields.state import FLUID
-from tisph.model import Domain, Model, ModelSpec
-from tisph.physics.continuity import ContinuityEquation
-from tisph.physics.density_diffusion import DensityDiffusion
-from tisph.physics.eos import TaitEOS
-from tisph.physics.momentum import ClearyViscosity, PressureGradient
+from tisph.model import Model
+from tisph.physics.momentum import ClearyViscosity
 
 
 def test_verlet_taylor_green_meets_the_default_targets():
@@ -39,37 +36,6 @@ def test_verlet_poiseuille_meets_one_percent():
     assert m["v_rms"] < 1e-3
 
 
-def test_verlet_conserves_momentum_in_a_periodic_box():
-    """Every pair term is antisymmetric and each level is updated by a sum of them: total
-    momentum is constant to f32 round-off over 200 steps (Euler steps included)."""
-    rng = np.random.default_rng(11)
-    eff = [ContinuityEquation(), DensityDiffusion(0.1), PressureGradient(),
-           ClearyViscosity(0.01)]
-    dx = 1.0 / 32
-    from tisph.cases.base import lattice
-
-    x = lattice([0, 0], [1, 1], dx)
-    n = len(x)
-    parts = {"x": x, "v": rng.normal(0, 0.3, x.shape),
-             "rho": 1.0 + 0.005 * rng.standard_normal(n), "m": np.full(n, dx * dx),
-             "kind": np.full(n, FLUID, dtype=np.int32), "p": np.zeros(n)}
-    spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx, domain=Domain([0, 0], [1, 1], [True, True]),
-                     particles=parts, eos=TaitEOS(1.0, 10.0), effects=eff,
-                     integrator="verlet")
-    m = Model(spec)
-    m.prime()
-    mass = m.state.m.to_numpy()
-    p0 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
-    scale = np.sum(mass * np.linalg.norm(m.state.v.to_numpy(), axis=1))
-    for _ in range(200):
-        m.step(m.dt)
-        m.next_dt()
-    assert m.integrator.steps == 200
-    p1 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
-    assert np.max(np.abs(p1 - p0)) < 2e-5 * scale
-    assert np.max(np.abs(m.state.v.to_numpy())) > 0.02
-
-
 def test_verlet_viscous_term_reads_the_previous_level():
     """With v^n = A and v^{n-1} = B, the one-sweep viscous acceleration equals the two-sweep
     one of a model whose velocity is B (to f32 round-off), and differs from that of A."""
@@ -87,18 +53,9 @@ def test_verlet_viscous_term_reads_the_previous_level():
 
     kdk_b = lattice_model(24, [ClearyViscosity(0.05)], periodic=(True, True), v=field_b)
     kdk_a = lattice_model(24, [ClearyViscosity(0.05)], periodic=(True, True), v=field_a)
-    dx = 1.0 / 24
-    from tisph.cases.base import lattice
-
-    x = lattice([0, 0], [1, 1], dx)
-    n = len(x)
-    parts = {"x": x, "v": field_a(x), "rho": np.ones(n), "m": np.full(n, dx * dx),
-             "kind": np.full(n, FLUID, dtype=np.int32), "p": np.zeros(n)}
-    spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx, domain=Domain([0, 0], [1, 1], [True, True]),
-                     particles=parts, eos=TaitEOS(1.0, 10.0),
-                     effects=[ClearyViscosity(0.05)], integrator="verlet")
-    m = Model(spec)
-    m.prime()
+    m = lattice_model(24, [ClearyViscosity(0.05)], periodic=(True, True), v=field_a,
+                      integrator="verlet")
+    n = m.state.n
     # the state is reordered by cell: index the start-order field by the stable id
     m.state.v_prev.from_numpy(b[m.state.pid.to_numpy()].astype(np.float32))
     m.interaction.combined_pass()
@@ -123,24 +80,3 @@ def test_verlet_refuses_a_viscous_dt_above_its_bound():
               "--quiet", "--no-render")
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "integrator=kdk" in r.stderr
-
-
-def test_verlet_killed_and_resumed_matches_uninterrupted(tmp_path):
-    """The two levels and the step counter (Euler steps every 40) are in the checkpoint: a
-    resumed run ends where an uninterrupted one does (tolerance 1e-6, f32 round-off)."""
-    base = ["poiseuille", "--quiet", "--no-render", "--t-end", "3", "--checkpoint-every",
-            "100", "--set", "resolution=12", "--set", "integrator=verlet"]
-    ref = tmp_path / "ref"
-    assert tisph(*base, "--out", str(ref)).returncode == 0
-    run = tmp_path / "run"
-    kill_mid_run(base + ["--out", str(run)], run, 300)
-    r = tisph("resume", str(run), "--quiet")
-    assert r.returncode == 0, r.stderr
-    a, ta = final_state(ref)
-    b, tb = final_state(run)
-    assert ta == tb
-    for k in ("x", "v", "rho"):
-        assert np.max(np.abs(a[k] - b[k])) <= 1e-6
-    sa = json.loads((ref / "summary.json").read_text())
-    sb = json.loads((run / "summary.json").read_text())
-    assert sa["steps"] == sb["steps"] and abs(sa["l2_error"] - sb["l2_error"]) < 1e-9
