@@ -45,48 +45,53 @@ class FusedInteraction:
         self.reduce_into = red
         self.reducing = True
 
-    @ti.kernel
-    def density_pass(self):
+    @ti.func
+    def _sweep(self, i, density: ti.template(), force: ti.template()):
+        """Sum particle i's pair terms over its list: the density-rate terms and the velocity
+        gradient (``density``), the force and per-particle terms (``force``), and store them;
+        returns the acceleration (zero without ``force``). Both flags are compile-time."""
         s = self.state
-        for i in range(s.n):
-            k = s.kind[i]
-            drho = 0.0
-            grad = ti.Matrix.zero(float, s.dim, s.dim)
-            if k == FLUID or k == INLET or k == OUTLET:
-                xi = s.x[i]
-                vi = s.v[i]
-                for n in range(self.nbrs.nbr_count[i]):
-                    j = self.nbrs.nbr[i, n]
-                    xij = self.nbrs.delta(xi, s.x[j])
-                    r = xij.norm()
-                    gw = self.kernel.grad(xij, r)
+        k = s.kind[i]
+        drho = 0.0
+        acc = ti.Vector.zero(float, s.dim)
+        grad = ti.Matrix.zero(float, s.dim, s.dim)
+        if k == FLUID or k == INLET or k == OUTLET:
+            xi = s.x[i]
+            vi = s.v[i]
+            for n in range(self.nbrs.nbr_count[i]):
+                j = self.nbrs.nbr[i, n]
+                xij = self.nbrs.delta(xi, s.x[j])
+                r = xij.norm()
+                gw = self.kernel.grad(xij, r)
+                if ti.static(density):
                     for t in ti.static(self.density_terms):
                         drho += t.density_rate(i, j, xij, r, gw)
                     if ti.static(len(self.gradient_terms) > 0):
                         vj = self.wall.neighbour_velocity(j, s.v)
                         grad += (s.m[j] / s.rho[j]) * (vj - vi).outer_product(gw)
+                if ti.static(force):
+                    for t in ti.static(self.force_terms):
+                        acc += t.acceleration(i, j, xij, r, gw)
+            if ti.static(force):
+                for t in ti.static(self.particle_terms):
+                    acc += t.particle_acceleration(i)
+        if ti.static(density):
             s.drho[i] = drho
             for t in ti.static(self.gradient_terms):
                 t.use_velocity_gradient(i, grad)
+        if ti.static(force):
+            s.acc[i] = acc
+        return acc
+
+    @ti.kernel
+    def density_pass(self):
+        for i in range(self.state.n):
+            self._sweep(i, True, False)
 
     @ti.kernel
     def force_pass(self):
-        s = self.state
-        for i in range(s.n):
-            k = s.kind[i]
-            acc = ti.Vector.zero(float, s.dim)
-            if k == FLUID or k == INLET or k == OUTLET:
-                xi = s.x[i]
-                for n in range(self.nbrs.nbr_count[i]):
-                    j = self.nbrs.nbr[i, n]
-                    xij = self.nbrs.delta(xi, s.x[j])
-                    r = xij.norm()
-                    gw = self.kernel.grad(xij, r)
-                    for t in ti.static(self.force_terms):
-                        acc += t.acceleration(i, j, xij, r, gw)
-                for t in ti.static(self.particle_terms):
-                    acc += t.particle_acceleration(i)
-            s.acc[i] = acc
+        for i in range(self.state.n):
+            self._sweep(i, False, True)
 
     @ti.kernel
     def combined_pass(self):
@@ -99,33 +104,9 @@ class FusedInteraction:
         vmax = 0.0
         amax = 0.0
         for i in range(s.n):
-            k = s.kind[i]
-            drho = 0.0
-            acc = ti.Vector.zero(float, s.dim)
-            grad = ti.Matrix.zero(float, s.dim, s.dim)
-            if k == FLUID or k == INLET or k == OUTLET:
-                xi = s.x[i]
-                vi = s.v[i]
-                for n in range(self.nbrs.nbr_count[i]):
-                    j = self.nbrs.nbr[i, n]
-                    xij = self.nbrs.delta(xi, s.x[j])
-                    r = xij.norm()
-                    gw = self.kernel.grad(xij, r)
-                    for t in ti.static(self.density_terms):
-                        drho += t.density_rate(i, j, xij, r, gw)
-                    if ti.static(len(self.gradient_terms) > 0):
-                        vj = self.wall.neighbour_velocity(j, s.v)
-                        grad += (s.m[j] / s.rho[j]) * (vj - vi).outer_product(gw)
-                    for t in ti.static(self.force_terms):
-                        acc += t.acceleration(i, j, xij, r, gw)
-                for t in ti.static(self.particle_terms):
-                    acc += t.particle_acceleration(i)
-            s.drho[i] = drho
-            s.acc[i] = acc
-            for t in ti.static(self.gradient_terms):
-                t.use_velocity_gradient(i, grad)
+            acc = self._sweep(i, True, True)
             if ti.static(self.reducing):
-                if k == FLUID:
+                if s.kind[i] == FLUID:
                     ti.atomic_max(vmax, s.v[i].norm())
                     ti.atomic_max(amax, acc.norm())
         if ti.static(self.reducing):
