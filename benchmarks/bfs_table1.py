@@ -54,6 +54,11 @@ apart. Over common windows (`bfs_window.py`): t 14–35 6.59 / 7.22, 16–35 6.5
 at 43k, whose instantaneous x_R/h swings 6.2–7.6 over 2–6 time units. The 160k extension's
 wall time includes about 20 minutes paused (SIGSTOP, while benchmarks ran) and CPU shared with
 tests.
+
+The same 43k row with today's code (`9fdfbaf`: strain rate summed in the density pass, one
+division per pair term), in one uninterrupted run: `python benchmarks/bfs_table1.py --rows 40k
+--models on --t-end 40 --set filter_length=0.3` gave 6.72 ± 0.18 (averaging 20–40) in
+1,132 s, against 6.77 ± 0.16 for the resumed run with 3ee3067: 7.6 % below the 160k row.
 """
 
 
