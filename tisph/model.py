@@ -14,7 +14,7 @@ from .physics.effect import STAGES, Effect
 from .physics.integrator import KickDriftKick, TimeStepLimiter
 from .physics.interaction import FusedInteraction
 from .physics.kernel import make_kernel
-from .physics.verlet import LeapfrogVerlet
+from .physics.verlet import LeapfrogVerlet, check_viscous_dt
 
 INTEGRATORS = {"kdk": KickDriftKick, "verlet": LeapfrogVerlet}
 
@@ -120,13 +120,8 @@ class Model:
                                        limiter=dtp.get("limiter", True),
                                        cfl_stable_max=getattr(integrator_cls, "cfl_stable_max",
                                                               1.0))
-        vmax = getattr(integrator_cls, "viscous_stable_max", None)
-        if vmax is not None and self.limiter.limiter and self.limiter.c["viscous"] > vmax:
-            from .errors import UserError
-
-            raise UserError(f"dt_viscous={self.limiter.c['viscous']:g} is above the "
-                            f"{spec.integrator} integrator's stable {vmax:g} (its dissipation is "
-                            f"lagged a step): set dt_viscous <= {vmax:g} or integrator=kdk")
+        if self.single_sweep:
+            check_viscous_dt(self.limiter.c["viscous"], self.limiter.limiter)
         for e in self.effects:
             e.allocate(self)
         self.state.from_numpy(spec.particles)

@@ -14,7 +14,7 @@ from ..physics.density_diffusion import DensityDiffusion
 from ..physics.eos import TaitEOS
 from ..physics.momentum import BodyForce, ClearyViscosity, MorrisViscosity, PressureGradient
 from ..physics.shifting import ParticleShifting
-from ..physics.verlet import VISCOUS_STABLE_MAX_VERLET
+from ..physics.verlet import check_viscous_dt
 from ..physics.walls import GeneralisedWall, RepulsiveWall
 
 ENGINE_PARAMS: dict[str, Param] = {
@@ -93,12 +93,8 @@ class Scene:
         """The scene's checks, then the engine's (before Taichi starts)."""
         self.validate()
         p = self.params
-        if (p["integrator"] == "verlet" and p["dt_limiter"]
-                and p["dt_viscous"] > VISCOUS_STABLE_MAX_VERLET):
-            raise UserError(f"{self.name}: dt_viscous={p['dt_viscous']:g} is above the verlet "
-                            f"integrator's stable {VISCOUS_STABLE_MAX_VERLET:g} (its "
-                            f"dissipation is lagged a step): set dt_viscous <= "
-                            f"{VISCOUS_STABLE_MAX_VERLET:g} or integrator=kdk")
+        if p["integrator"] == "verlet":
+            check_viscous_dt(p["dt_viscous"], p["dt_limiter"], f"{self.name}: ")
 
     # --- to be provided by scenes
     t_end_default = 1.0

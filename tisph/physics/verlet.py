@@ -39,12 +39,23 @@ CFL_STABLE_MAX_VERLET = 0.5
 VISCOUS_STABLE_MAX_VERLET = 0.17
 
 
+def check_viscous_dt(dt_viscous: float, limiter: bool, where: str = "") -> None:
+    """Refuse (UserError) a viscous dt coefficient above this scheme's stable bound, unless
+    the limiter is off (the switch that drives a scheme past its limit on purpose)."""
+    if limiter and dt_viscous > VISCOUS_STABLE_MAX_VERLET:
+        from ..errors import UserError
+
+        raise UserError(f"{where}dt_viscous={dt_viscous:g} is above the verlet integrator's "
+                        f"stable {VISCOUS_STABLE_MAX_VERLET:g} (its dissipation is lagged a "
+                        f"step): set dt_viscous <= {VISCOUS_STABLE_MAX_VERLET:g} or "
+                        "integrator=kdk")
+
+
 @ti.data_oriented
 class LeapfrogVerlet(StepReductions):
     name = "verlet"
     single_sweep = True
     cfl_stable_max = CFL_STABLE_MAX_VERLET
-    viscous_stable_max = VISCOUS_STABLE_MAX_VERLET
 
     @staticmethod
     def allocate(model) -> None:
