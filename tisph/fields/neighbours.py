@@ -146,10 +146,10 @@ class NeighbourSearch:
 
     @ti.kernel
     def _after_permute(self):
-        for k in range(self.state.n):
-            self.order[k] = k
-        # particle_cell was computed before the permutation: recompute (no atomics needed)
+        # particle_cell was computed before the permutation: recompute (no atomics needed);
+        # one loop, not two (each top-level loop costs a thread-pool start on the CPU)
         for i in range(self.state.n):
+            self.order[i] = i
             c = self.total_cells
             if self.state.kind[i] != SPARE:
                 c = self.linear(self.cell_of(self.state.x[i]))

@@ -98,31 +98,32 @@ class ParticleState:
     # ---- reordering support ----
     @ti.kernel
     def _gather_all(self, order: ti.template()):
-        # every field in one launch (one launch per field cost ~0.1 ms each at small N):
-        # gather into the scratch of its shape, copy back, field after field
-        for f, tmp in ti.static(self._pairs):
-            for k in range(self.n):
-                tmp[k] = f[order[k]]
-            for k in range(self.n):
+        # every field in one gather loop and one copy-back loop: on the CPU each top-level
+        # loop costs ~0.1 ms of thread-pool start whatever N (measured; a loop per field
+        # made a reorder cost 1.9 ms at 10k particles)
+        for k in range(self.n):
+            src = order[k]
+            for f, tmp in ti.static(self._pairs):
+                tmp[k] = f[src]
+        for k in range(self.n):
+            for f, tmp in ti.static(self._pairs):
                 f[k] = tmp[k]
 
     def permute(self, order: ti.Field) -> None:
         """Reorder every registered field so that new[k] = old[order[k]]."""
         if not hasattr(self, "_pairs"):
-            scratch = {}
+            # one scratch per field (all are gathered in the same loop)
             pairs = []
             for name, f in self.fields.items():
-                key = (self.specs[name].shape, self.specs[name].dtype)
-                if key not in scratch:
-                    dt = self.dtype if key[1] == "float" else ti.i32
-                    shape = key[0]
-                    if shape == ():
-                        scratch[key] = ti.field(dt, shape=self.n)
-                    elif len(shape) == 1:
-                        scratch[key] = ti.Vector.field(shape[0], dt, shape=self.n)
-                    else:
-                        scratch[key] = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
-                pairs.append((f, scratch[key]))
+                dt = self.dtype if self.specs[name].dtype == "float" else ti.i32
+                shape = self.specs[name].shape
+                if shape == ():
+                    tmp = ti.field(dt, shape=self.n)
+                elif len(shape) == 1:
+                    tmp = ti.Vector.field(shape[0], dt, shape=self.n)
+                else:
+                    tmp = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
+                pairs.append((f, tmp))
             self._pairs = pairs
             self._pair_names = list(self.fields)
         if list(self.fields) != self._pair_names:

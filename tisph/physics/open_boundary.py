@@ -272,10 +272,11 @@ class OpenBoundary(Effect):
         self._outflow(dt, ramp, self.time)
         self._collect_spares()
         self._inflow()
-        c = self.counters.to_numpy()
+        # element reads, not to_numpy() (0.19 ms, this runs every step)
+        c = self.counters
         self.total_in += int(c[2])
         self.total_out += int(c[3])
-        if c[4]:
+        if int(c[4]):
             raise InstabilityError(
                 f"open boundary: no spare particle left for {int(c[4])} inflow particles "
                 f"(had {int(c[0])}); the domain is accumulating mass — check the outlet or "
