@@ -40,7 +40,8 @@ PEER_PY = Path("/tmp/peer-pysph/bin/python")
 
 
 def profiled_steps(model, steps: int) -> dict:
-    """Model.step split into its passes with a sync after each (for the per-pass table)."""
+    """Model.step split into the integrator's passes (``step_passes``), with a sync after
+    each (for the per-pass table)."""
     import taichi as ti
 
     t = {}
@@ -53,39 +54,13 @@ def profiled_steps(model, steps: int) -> dict:
         t[name] = t.get(name, 0.0) + time.perf_counter() - t0
 
     it = model.integrator
+    passes = it.step_passes(model)
     for _ in range(steps):
         dt = model.dt
-        if it.name == "verlet":
-            timed("verlet_update", it._update, dt, dt + it.dt_prev,
-                  1 if it.steps % it.euler_interval == 0 else 0)
-            for p in model.stage_passes["post_drift"]:
-                timed(p.name, p.run, model, dt)
-            timed("neighbour_update", model.nbrs.update,
-                  not model.stage_passes["post_drift"])
-            for p in model.stage_passes["pre_rates"]:
-                timed(p.name, p.run, model, dt)
-            timed("combined_pass", model.interaction.combined_pass)
-            for p in model.stage_passes["post_rates"] + model.stage_passes["post_step"]:
-                timed(p.name, p.run, model, dt)
-            it.dt_prev = dt
-            it.steps += 1
-            timed("dt_reductions", model.next_dt)
-            continue
-        timed("kick", it.kick, 0.5 * dt)
-        timed("drift", it.drift, dt)
-        for p in model.stage_passes["post_drift"]:
+        for p in passes:
+            # a pass that runs twice in a step (kdk's two kicks) is summed under one name
             timed(p.name, p.run, model, dt)
-        timed("neighbour_update", model.nbrs.update)
-        timed("density_pass", model.interaction.density_pass)
-        timed("advance_density", it.advance_density, dt)
-        for p in model.stage_passes["pre_rates"]:
-            timed(p.name, p.run, model, dt)
-        timed("force_pass", model.interaction.force_pass)
-        for p in model.stage_passes["post_rates"]:
-            timed(p.name, p.run, model, dt)
-        timed("kick ", it.kick, 0.5 * dt)
-        for p in model.stage_passes["post_step"]:
-            timed(p.name, p.run, model, dt)
+        it.finish_step(dt)
         timed("dt_reductions", model.next_dt)
     return {k: v / steps for k, v in t.items()}
 

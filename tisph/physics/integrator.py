@@ -33,6 +33,7 @@ import sys
 import taichi as ti
 
 from ..fields.state import FLUID
+from .effect import Pass
 
 
 @ti.data_oriented
@@ -61,6 +62,32 @@ class StepReductions:
         self.red[2] = numax
 
     fused_reductions = False  # True when the rate sweep wrote ``red`` itself
+
+    # ---- the step as an ordered list of named passes: ``step`` runs them, ``pipeline``
+    # (--explain) lists them, the throughput benchmark times them one by one
+    def step_passes(self, model) -> list[Pass]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def finish_step(self, dt: float) -> None:
+        """Bookkeeping after the passes of a step (not a pass: it touches no particle)."""
+
+    def step(self, model, dt: float) -> None:
+        passes = getattr(self, "_step_passes", None)
+        if passes is None:  # the stages are fixed once the model is built
+            passes = self._step_passes = self.step_passes(model)
+        for p in passes:
+            p.run(model, dt)
+        self.finish_step(dt)
+
+    def pipeline(self, model) -> list[dict]:
+        desc = model.interaction.describe()
+        terms = {"density_pass": {"terms": desc["density_terms"],
+                                  "velocity_gradient_terms": desc["velocity_gradient_terms"]},
+                 "force_pass": {"terms": desc["force_terms"],
+                                "particle_terms": desc["particle_terms"]},
+                 "combined_pass": desc}
+        return [{"pass": p.name, **terms.get(p.name, {}), "doc": p.doc}
+                for p in self.step_passes(model)]
 
     def reductions(self, fresh: bool = False) -> dict:
         """The maxima of the present state; ``fresh`` recomputes them even where the rate
@@ -104,15 +131,24 @@ class KickDriftKick(StepReductions):
                 x = self.nbrs.wrap(x)
                 s.x[i] = x
 
-    def compute_rates(self, model, dt: float) -> None:
+    def rate_passes(self, model) -> list[Pass]:
         """Density pass and density update by dt, then the pressure-side passes and the
         force pass (see the module docstring for why in this order)."""
-        model.interaction.density_pass()
-        self.advance_density(dt)
-        for p in model.stage_passes["pre_rates"]:
-            p.run(model, dt)
-        model.interaction.force_pass()
-        for p in model.stage_passes["post_rates"]:
+        sp = model.stage_passes
+        grad = model.interaction.describe()["velocity_gradient_terms"]
+        return ([Pass("density_pass", "step", lambda m, dt: m.interaction.density_pass(),
+                      "drho/dt at (x^{n+1}, v^{n+1/2})"
+                      + (" and the SPH velocity gradient for " + ", ".join(grad) if grad
+                         else "")),
+                 Pass("advance_density", "step", lambda m, dt: self.advance_density(dt),
+                      "rho += dt drho (fluid)")]
+                + sp["pre_rates"]
+                + [Pass("force_pass", "step", lambda m, dt: m.interaction.force_pass(),
+                        "dv/dt at (x^{n+1}, rho^{n+1}, v^{n+1/2})")]
+                + sp["post_rates"])
+
+    def compute_rates(self, model, dt: float) -> None:
+        for p in self.rate_passes(model):
             p.run(model, dt)
 
     def prime(self, model) -> None:
@@ -124,39 +160,18 @@ class KickDriftKick(StepReductions):
             self.compute_rates(model, 0.0)
         self.compute_rates(model, 0.0)
 
-    def step(self, model, dt: float) -> None:
-        self.kick(0.5 * dt)
-        self.drift(dt)
-        for p in model.stage_passes["post_drift"]:
-            p.run(model, dt)
-        model.nbrs.update()
-        self.compute_rates(model, dt)
-        self.kick(0.5 * dt)
-        for p in model.stage_passes["post_step"]:
-            p.run(model, dt)
-
-    def pipeline(self, model) -> list[dict]:
-        out = [{"pass": "kick", "doc": "v += dt/2 a (fluid)"},
-               {"pass": "drift", "doc": "x += dt v (fluid), periodic wrap"}]
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_drift"]]
-        out.append({"pass": "neighbour_update", "doc": "rebuild Verlet list (and reorder by "
-                    "cell) when max displacement > skin/2"})
-        desc = model.interaction.describe()
-        out.append({"pass": "density_pass", "terms": desc["density_terms"],
-                    "velocity_gradient_terms": desc["velocity_gradient_terms"],
-                    "doc": "drho/dt at (x^{n+1}, v^{n+1/2})"
-                    + (" and the SPH velocity gradient for "
-                       + ", ".join(desc["velocity_gradient_terms"])
-                       if desc["velocity_gradient_terms"] else "")})
-        out.append({"pass": "advance_density", "doc": "rho += dt drho (fluid)"})
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["pre_rates"]]
-        out.append({"pass": "force_pass", "terms": desc["force_terms"],
-                    "particle_terms": desc["particle_terms"],
-                    "doc": "dv/dt at (x^{n+1}, rho^{n+1}, v^{n+1/2})"})
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_rates"]]
-        out.append({"pass": "kick", "doc": "v += dt/2 a (fluid)"})
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_step"]]
-        return out
+    def step_passes(self, model) -> list[Pass]:
+        kick = Pass("kick", "step", lambda m, dt: self.kick(0.5 * dt), "v += dt/2 a (fluid)")
+        return ([kick,
+                 Pass("drift", "step", lambda m, dt: self.drift(dt),
+                      "x += dt v (fluid), periodic wrap")]
+                + model.stage_passes["post_drift"]
+                + [Pass("neighbour_update", "step", lambda m, dt: m.nbrs.update(),
+                        "rebuild Verlet list (and reorder by cell) when max displacement "
+                        "> skin/2")]
+                + self.rate_passes(model)
+                + [kick]
+                + model.stage_passes["post_step"])
 
     def scheme(self) -> str:
         return "kick-drift-kick leapfrog (velocity Verlet), density drifted with positions"

@@ -31,6 +31,7 @@ rate, ≤ 0.7 % at the default dt on Taylor–Green).
 import taichi as ti
 
 from ..fields.state import FLUID
+from .effect import Pass
 from .integrator import StepReductions
 
 # leapfrog is stable for ω Δt < 1 (half the two-sweep scheme's bound); the cap keeps a margin
@@ -104,9 +105,13 @@ class LeapfrogVerlet(StepReductions):
             s.rho_prev[i] = rn
         self.nbrs.max_disp[None] = md
 
+    def rate_passes(self, model) -> list[Pass]:
+        return [Pass("combined_pass", "step", lambda m, dt: m.interaction.combined_pass(),
+                     "one sweep: drho/dt and dv/dt at (x^n, v^n, rho^n), dissipative terms "
+                     "at (v^{n-1}, rho^{n-1})")] + model.stage_passes["post_rates"]
+
     def _rates(self, model) -> None:
-        model.interaction.combined_pass()
-        for p in model.stage_passes["post_rates"]:
+        for p in self.rate_passes(model):
             p.run(model, 0.0)
 
     def _fuse(self, model) -> None:
@@ -128,37 +133,27 @@ class LeapfrogVerlet(StepReductions):
             self._rates(model)  # ν_T of the initial flow before it is first used
         self._rates(model)
 
-    def step(self, model, dt: float) -> None:
+    def _verlet_update(self, dt: float) -> None:
         euler = self.steps % self.euler_interval == 0
         self._update(dt, dt + self.dt_prev, 1 if euler else 0)
-        for p in model.stage_passes["post_drift"]:
-            p.run(model, dt)
+
+    def step_passes(self, model) -> list[Pass]:
+        sp = model.stage_passes
         # the update tracked the fluid's displacement; passes that move particles (buffers,
         # shifting) make the list check its own
-        model.nbrs.update(tracked=not model.stage_passes["post_drift"])
-        for p in model.stage_passes["pre_rates"]:
-            p.run(model, dt)
-        self._rates(model)
-        for p in model.stage_passes["post_step"]:
-            p.run(model, dt)
+        tracked = not sp["post_drift"]
+        return ([Pass("verlet_update", "step", lambda m, dt: self._verlet_update(dt),
+                      "v, rho from the level before (Euler from this level every "
+                      f"{self.euler_interval} steps); x += dt v + dt^2 a/2 (fluid)")]
+                + sp["post_drift"]
+                + [Pass("neighbour_update", "step", lambda m, dt: m.nbrs.update(tracked=tracked),
+                        "rebuild Verlet list (and reorder by cell) when max displacement "
+                        "> skin/2")]
+                + sp["pre_rates"] + self.rate_passes(model) + sp["post_step"])
+
+    def finish_step(self, dt: float) -> None:
         self.dt_prev = dt
         self.steps += 1
-
-    def pipeline(self, model) -> list[dict]:
-        out = [{"pass": "verlet_update",
-                "doc": "v, rho from the level before (Euler from this level every "
-                       f"{self.euler_interval} steps); x += dt v + dt^2 a/2 (fluid)"}]
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_drift"]]
-        out.append({"pass": "neighbour_update", "doc": "rebuild Verlet list (and reorder by "
-                    "cell) when max displacement > skin/2"})
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["pre_rates"]]
-        desc = model.interaction.describe()
-        out.append({"pass": "combined_pass", **desc,
-                    "doc": "one sweep: drho/dt and dv/dt at (x^n, v^n, rho^n), dissipative "
-                           "terms at (v^{n-1}, rho^{n-1})"})
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_rates"]]
-        out += [{"pass": p.name, "doc": p.doc} for p in model.stage_passes["post_step"]]
-        return out
 
     def scheme(self) -> str:
         return (f"leapfrog Verlet (DualSPHysics), one sweep per step, dissipation lagged one "
