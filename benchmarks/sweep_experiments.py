@@ -232,8 +232,19 @@ def csr(nx: int, threads: int) -> None:
                   - (pri + st.p[j] / (rhoj * rhoj)) * gw)
         return dr, a
 
+    @ti.func
+    def pair_reread(i, j):
+        """``pair`` reading particle i's values from the fields at every pair, as the
+        engine's terms do"""
+        return pair(i, j, st.x[i], st.v[i], st.v_prev[i], st.rho[i], st.rho_prev[i],
+                    st.p[i] / (st.rho[i] * st.rho[i]))
+
+    red = ti.field(ti.f32, shape=2)
+
     @ti.kernel
-    def sweep(compact: ti.template()):
+    def sweep(compact: ti.template(), reread: ti.template(), reduce: ti.template()):
+        vmax = 0.0
+        amax = 0.0
         for i in range(n):
             xi, vi, vpi, rhoi, rpi = st.x[i], st.v[i], st.v_prev[i], st.rho[i], st.rho_prev[i]
             pri = st.p[i] / (rhoi * rhoi)
@@ -246,14 +257,31 @@ def csr(nx: int, threads: int) -> None:
                     ai += a
             else:
                 for k in range(nb.nbr_count[i]):
-                    dr, a = pair(i, nb.nbr[i, k], xi, vi, vpi, rhoi, rpi, pri)
+                    dr = 0.0
+                    a = ti.Vector([0.0, 0.0])
+                    if ti.static(reread):
+                        dr, a = pair_reread(i, nb.nbr[i, k])
+                    else:
+                        dr, a = pair(i, nb.nbr[i, k], xi, vi, vpi, rhoi, rpi, pri)
                     di += dr
                     ai += a
             drho[i] = di
             acc[i] = ai
+            if ti.static(reduce == 1):  # kernel-scope accumulators, as combined_pass
+                ti.atomic_max(vmax, st.v[i].norm())
+                ti.atomic_max(amax, ai.norm())
+            if ti.static(reduce == 2):  # on field elements
+                ti.atomic_max(red[0], st.v[i].norm())
+                ti.atomic_max(red[1], ai.norm())
+        if ti.static(reduce == 1):
+            red[0] = vmax
+            red[1] = amax
 
-    compare(model, "hand, stride", lambda: sweep(False), acc, drho)
-    compare(model, "hand, CSR", lambda: sweep(True), acc, drho)
+    compare(model, "hand, stride", lambda: sweep(False, False, 0), acc, drho)
+    compare(model, "hand, max local", lambda: sweep(False, False, 1), acc, drho)
+    compare(model, "hand, max field", lambda: sweep(False, False, 2), acc, drho)
+    compare(model, "hand, reread", lambda: sweep(False, True, 0), acc, drho)
+    compare(model, "hand, CSR", lambda: sweep(True, False, 0), acc, drho)
 
 
 def main() -> None:
