@@ -90,3 +90,40 @@ def test_short_periodic_axis_refused():
     st = ParticleState(10, 2)
     with pytest.raises(ValueError, match="periodic axis"):
         NeighbourSearch(st, [0, 0], [0.2, 1], [True, False], 0.1, dx=0.04)
+
+
+def test_reorder_carries_every_field_with_its_particle():
+    """The reorder gathers all fields in one loop, each through its own scratch: every
+    field of every particle (scalar, vector, matrix, integer, core or per-effect) must end
+    up at the same new index as its position and id. Values are functions of the id, so
+    any field left behind or mixed with another shows."""
+    rng = np.random.default_rng(7)
+    n, dim = 500, 2
+    x = rng.uniform(0.0, 1.0, (n, dim))
+    st = ParticleState(n, dim)
+    st.add("extra_scalar", (), "test", "2 pid + 1")
+    st.add("extra_vector", (dim,), "test", "(pid, -pid)")
+    st.add("extra_matrix", (dim, dim), "test", "pid * [[1, 2], [3, 4]]")
+    st.add("extra_int", (), "test", "3 pid", dtype="int")
+    pid = np.arange(n)
+    st.from_numpy({"x": x, "kind": np.full(n, FLUID), "pid": pid, "m": 0.5 * pid,
+                   "v": np.stack([pid, pid + 1.0], axis=1),
+                   "extra_scalar": 2.0 * pid + 1.0,
+                   "extra_vector": np.stack([pid, -pid], axis=1),
+                   "extra_matrix": pid[:, None, None] * np.array([[1.0, 2.0], [3.0, 4.0]]),
+                   "extra_int": 3 * pid})
+    ns = NeighbourSearch(st, [0.0, 0.0], [1.0, 1.0], [False, False], 0.1, dx=0.04)
+    ns.build()
+    out = st.to_numpy()
+    q = out["pid"]
+    assert sorted(q.tolist()) == list(range(n)), "particles lost or duplicated"
+    assert not np.array_equal(q, pid), "the test needs the reorder to move particles"
+    np.testing.assert_allclose(out["x"], x[q], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(out["m"], 0.5 * q, rtol=1e-6)
+    np.testing.assert_allclose(out["v"], np.stack([q, q + 1.0], axis=1), rtol=1e-6)
+    np.testing.assert_allclose(out["extra_scalar"], 2.0 * q + 1.0, rtol=1e-6)
+    np.testing.assert_allclose(out["extra_vector"], np.stack([q, -q], axis=1), rtol=1e-6)
+    np.testing.assert_allclose(out["extra_matrix"],
+                               q[:, None, None] * np.array([[1.0, 2.0], [3.0, 4.0]]),
+                               rtol=1e-6)
+    np.testing.assert_array_equal(out["extra_int"], 3 * q)
