@@ -18,8 +18,10 @@ neighbour pass (continuity, δ-SPH, and the velocity gradient when an effect nee
 ``integrator=verlet`` (``verlet.py``) is the one-sweep alternative: DualSPHysics' leapfrog
 with the dissipative terms lagged a step, stable for ωΔt < 1 and half the viscous Δt bound.
 
-Each integrator owns the order of the passes in a step (``prime``, ``step``, ``pipeline``);
-the model only hands it the passes the scene's effects registered at each stage.
+Each integrator owns the order of the passes in a step: ``step_passes`` lists them (its own
+passes and, at each stage, the ones the scene's effects registered), and ``step``,
+``pipeline`` (``--explain``) and the throughput benchmark's per-pass profile all read that
+one list; ``prime`` computes the rates of the initial state.
 
 Time step (Adami et al. 2012 eq. 36–38; Monaghan 1992):
     Δt = min( C_cfl h/(c_s + |v|_max),  C_f √(h/|a|_max),  C_ν h²/(ν + ν_T,max), effect limits )
