@@ -218,10 +218,11 @@ def csr(nx: int, threads: int) -> None:
     L, inv_h, c5, nu, eta2, coef = (c[k] for k in ("L", "inv_h", "c5", "nu", "eta2", "coef"))
 
     @ti.func
-    def pair(i, j, xi, vi, vpi, rhoi, rpi, pri):
+    def pair(i, j, xi, vi, vpi, rhoi, rpi, pri, periodic: ti.template()):
         d = xi - st.x[j]
-        for a in ti.static(range(2)):
-            d[a] -= L * ti.round(d[a] / L)
+        if ti.static(periodic):
+            for a in ti.static(range(2)):
+                d[a] -= L * ti.round(d[a] / L)
         r2 = d.dot(d)
         t = ti.max(0.0, 1.0 - 0.5 * ti.sqrt(r2) * inv_h)
         gw = (c5 * t * t * t) * d
@@ -237,7 +238,7 @@ def csr(nx: int, threads: int) -> None:
         """``pair`` reading particle i's values from the fields at every pair, as the
         engine's terms do"""
         return pair(i, j, st.x[i], st.v[i], st.v_prev[i], st.rho[i], st.rho_prev[i],
-                    st.p[i] / (st.rho[i] * st.rho[i]))
+                    st.p[i] / (st.rho[i] * st.rho[i]), True)
 
     red = ti.field(ti.f32, shape=2)
 
@@ -252,7 +253,7 @@ def csr(nx: int, threads: int) -> None:
             ai = ti.Vector([0.0, 0.0])
             if ti.static(compact):
                 for k in range(offsets[i], offsets[i + 1]):
-                    dr, a = pair(i, flat[k], xi, vi, vpi, rhoi, rpi, pri)
+                    dr, a = pair(i, flat[k], xi, vi, vpi, rhoi, rpi, pri, True)
                     di += dr
                     ai += a
             else:
@@ -262,7 +263,7 @@ def csr(nx: int, threads: int) -> None:
                     if ti.static(reread):
                         dr, a = pair_reread(i, nb.nbr[i, k])
                     else:
-                        dr, a = pair(i, nb.nbr[i, k], xi, vi, vpi, rhoi, rpi, pri)
+                        dr, a = pair(i, nb.nbr[i, k], xi, vi, vpi, rhoi, rpi, pri, True)
                     di += dr
                     ai += a
             drho[i] = di
@@ -277,7 +278,23 @@ def csr(nx: int, threads: int) -> None:
             red[0] = vmax
             red[1] = amax
 
+    @ti.kernel
+    def sweep_direct():
+        """no minimum image: wrong across the periodic edges, timing only"""
+        for i in range(n):
+            xi, vi, vpi, rhoi, rpi = st.x[i], st.v[i], st.v_prev[i], st.rho[i], st.rho_prev[i]
+            pri = st.p[i] / (rhoi * rhoi)
+            di = 0.0
+            ai = ti.Vector([0.0, 0.0])
+            for k in range(nb.nbr_count[i]):
+                dr, a = pair(i, nb.nbr[i, k], xi, vi, vpi, rhoi, rpi, pri, False)
+                di += dr
+                ai += a
+            drho[i] = di
+            acc[i] = ai
+
     compare(model, "hand, stride", lambda: sweep(False, False, 0), acc, drho)
+    compare(model, "no min. image", sweep_direct, acc, drho)
     compare(model, "hand, max local", lambda: sweep(False, False, 1), acc, drho)
     compare(model, "hand, max field", lambda: sweep(False, False, 2), acc, drho)
     compare(model, "hand, reread", lambda: sweep(False, True, 0), acc, drho)
