@@ -149,3 +149,23 @@ def test_corrupt_files_refused(tmp_path):
     r = tisph("render", str(run))
     assert r.returncode == 2
     assert sorted(p.name for p in run.iterdir()) == before
+
+
+@pytest.mark.parametrize("arch", ["gpu", "cuda", "vulkan"])
+def test_gpu_arch_runs_or_is_refused_in_one_line(tmp_path, arch):
+    """--arch gpu|cuda|vulkan either runs on that GPU or, on a machine without one, stops
+    with one line and exit status 2 — never a crash (Taichi's own ti.gpu probe segfaulted
+    on this headless CPU machine) and never a silent run on the CPU."""
+    out = tmp_path / "out"
+    r = tisph("taylor-green", "--arch", arch, "--t-end", "0.002", "--set", "resolution=16",
+              "--quiet", "--no-render", "--out", str(out), cwd=tmp_path)
+    assert r.returncode in (0, 2), (r.returncode, r.stderr[-2000:])
+    if r.returncode == 2:
+        lines = [ln for ln in r.stderr.strip().splitlines() if not ln.startswith("[Taichi]")]
+        assert len(lines) == 1 and "use --arch cpu" in lines[0], r.stderr
+        assert not out.exists()
+    else:
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["arch_actual"] in ("cuda", "vulkan", "metal")
+        if arch != "gpu":
+            assert summary["arch_actual"] == arch

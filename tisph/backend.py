@@ -6,6 +6,7 @@ import warnings
 
 ARCHES = ("cpu", "gpu", "cuda", "vulkan", "metal")
 PRECISIONS = ("f32", "f64")
+CPU_ARCHES = ("x64", "arm64")  # what Taichi reports for --arch cpu (Linux/Windows, Apple)
 
 _current: dict | None = None
 
@@ -33,30 +34,55 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
 
     if _current is not None:
         ti.reset()
-    ti_arch = {"cpu": ti.cpu, "gpu": ti.gpu, "cuda": ti.cuda, "vulkan": ti.vulkan,
-               "metal": ti.metal}[arch]
+        _current = None  # until a start succeeds (a refused arch leaves nothing half-set)
+    if arch in ("vulkan", "metal") and precision == "f64":
+        raise UserError(f"--precision f64 is not available on {arch}: use f32 or "
+                        "--arch cpu/cuda")
+    if arch == "gpu":
+        # Taichi's own ti.gpu also probes OpenGL, which crashed the process (SIGSEGV) on a
+        # headless machine without CUDA (measured): try the GPU backends one by one instead
+        tried = ("cuda",) if precision == "f64" else ("cuda", "vulkan", "metal")
+        for cand in tried:
+            actual = _start(ti, cand, precision, threads, debug)
+            if actual == cand:
+                break
+        else:
+            raise UserError(f"no GPU backend ({', '.join(tried)}) is available on this "
+                            "machine; use --arch cpu")
+    else:
+        actual = _start(ti, arch, precision, threads, debug)
+        if actual != arch and not (arch == "cpu" and actual in CPU_ARCHES):
+            raise UserError(f"arch {arch!r} is not available on this machine (Taichi fell "
+                            f"back to {actual}); use --arch cpu")
+    _current = dict(want, actual=actual)
+    return _current
+
+
+def _start(ti, arch: str, precision: str, threads: int | None, debug: bool) -> str:
+    """ti.init on one arch; returns the arch Taichi actually started on (x64 or arm64 when
+    it fell back to the CPU)."""
+    import contextlib
+    import sys
+
+    from .errors import UserError
+
+    ti_arch = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan, "metal": ti.metal}[arch]
     kwargs = dict(arch=ti_arch, default_fp=ti.f32 if precision == "f32" else ti.f64,
                   default_ip=ti.i32, offline_cache=True, log_level=ti.WARN, debug=debug)
     if threads is not None and arch == "cpu":
         kwargs["cpu_max_num_threads"] = threads
-    if arch in ("vulkan", "metal"):
-        if precision == "f64":
-            raise UserError(f"--precision f64 is not available on {arch}: use f32 or "
-                            "--arch cpu/cuda")
-    import contextlib
-    import sys
-
+    if arch != "cpu":
+        # a missing driver is reported by our one-line error, not by Taichi's warnings
+        kwargs["log_level"] = ti.ERROR
+        ti.set_logging_level(ti.ERROR)
     try:
         with contextlib.redirect_stdout(sys.stderr):  # "[Taichi] Starting on arch=..."
             ti.init(**kwargs)
     except Exception as exc:  # pragma: no cover - depends on the machine
         raise UserError(f"cannot start Taichi on arch {arch!r} ({exc}); try --arch cpu") from exc
-    actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
-    if arch not in ("cpu", "gpu") and actual != arch and not (arch == "cpu" and actual == "x64"):
-        raise UserError(f"arch {arch!r} is not available on this machine (Taichi fell back to "
-                        f"{actual}); use --arch cpu")
-    _current = dict(want, actual=actual)
-    return _current
+    finally:
+        ti.set_logging_level(ti.WARN)
+    return str(ti.lang.impl.current_cfg().arch).split(".")[-1]
 
 
 def current() -> dict | None:
