@@ -127,3 +127,33 @@ def test_reorder_carries_every_field_with_its_particle():
                                q[:, None, None] * np.array([[1.0, 2.0], [3.0, 4.0]]),
                                rtol=1e-6)
     np.testing.assert_array_equal(out["extra_int"], 3 * q)
+
+
+@pytest.mark.parametrize("dim,periodic", [(2, (True, False)), (3, (False, True, True))])
+def test_parallel_binning_equals_serial(dim, periodic):
+    """The GPU's binning (blocked prefix sum, atomic scatter, per-cell sort) gives exactly
+    the serial binning's cell starts, order and neighbour lists, spare particles included,
+    with more cells than one prefix block holds."""
+    rng = np.random.default_rng(3 + dim)
+    n = 6000 if dim == 2 else 4000
+    box = [1.0] * dim
+    x = rng.uniform(0.0, 1.0, (n, dim))
+    kinds = np.where(rng.uniform(size=n) < 0.05, SPARE, FLUID)
+    st = ParticleState(n, dim)
+    st.from_numpy({"x": x, "kind": kinds, "pid": np.arange(n)})
+    support = 0.04 if dim == 2 else 0.1
+    built = {}
+    for binning in ("serial", "parallel"):
+        ns = NeighbourSearch(st, [0.0] * dim, box, list(periodic), support, dx=support / 2.6,
+                             reorder=False, max_neighbours=400, binning=binning)
+        ns.build()
+        built[binning] = {k: getattr(ns, k).to_numpy() for k in
+                          ("cell_start", "cell_count", "order", "nbr_count")}
+        cnt = built[binning]["nbr_count"]
+        nbr = ns.nbr.to_numpy()
+        built[binning]["lists"] = [nbr[i, :cnt[i]].tolist() for i in range(n)]
+        assert ns.scan_blocks > 1
+    s, p = built["serial"], built["parallel"]
+    for k in ("cell_start", "cell_count", "order", "nbr_count"):
+        np.testing.assert_array_equal(p[k], s[k], err_msg=k)
+    assert p["lists"] == s["lists"]

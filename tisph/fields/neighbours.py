@@ -1,7 +1,15 @@
 """Uniform cell grid built by counting sort, and a Verlet neighbour list on top of it.
 
-Binning: atomic counts per cell, a serial prefix sum (the parallel executor is CUDA/Vulkan
-only), a scatter into ``order``. Cell size = the list radius = kernel support × (1 + skin), so
+Binning: atomic counts per cell, a prefix sum, a scatter into ``order``. Two ways, with the
+same result (inside a cell, particles in ascending index, so that every later summation
+order is reproducible and a resumed run is exact):
+- ``binning="serial"`` (the CPU default): a serial prefix sum and a serial scatter, 0.1 and
+  0.3 ms at 160k particles, cheaper than three parallel loops at ~0.1 ms each on the CPU;
+- ``binning="parallel"`` (the GPU default: a serial loop there runs on one GPU thread): a
+  blocked prefix sum (block sums, a short serial scan over blocks, block scans), an atomic
+  scatter, then an insertion sort inside each cell, which restores the serial order.
+
+Cell size = the list radius = kernel support × (1 + skin), so
 that the 3^d neighbouring cells hold every candidate. The list is rebuilt only when the largest
 displacement since the last build exceeds half the skin (or a pass asks for it, e.g. after
 particles were recycled at an open boundary). At every rebuild the particle state is
@@ -18,12 +26,28 @@ import taichi as ti
 
 from .state import SPARE, ParticleState
 
+PREFIX_BLOCK = 256  # cells per block of the parallel prefix sum
+
+
+def _on_cpu() -> bool:
+    """Whether Taichi runs on the CPU (where serial binning loops are the cheaper choice)."""
+    from ..backend import CPU_ARCHES, current
+
+    cur = current()
+    return cur is None or cur.get("actual") in CPU_ARCHES
+
 
 @ti.data_oriented
 class NeighbourSearch:
     def __init__(self, state: ParticleState, lo, hi, periodic, support: float, dx: float,
-                 skin: float = 0.15, reorder: bool = True, max_neighbours: int | None = None):
+                 skin: float = 0.15, reorder: bool = True, max_neighbours: int | None = None,
+                 binning: str | None = None):
         dim = state.dim
+        if binning is None:
+            binning = "serial" if _on_cpu() else "parallel"
+        if binning not in ("serial", "parallel"):
+            raise ValueError("binning must be 'serial' or 'parallel'")
+        self.binning = binning
         self.state = state
         self.dim = dim
         self.lo = [float(v) for v in lo]
@@ -65,6 +89,11 @@ class NeighbourSearch:
         self.nbr_count = ti.field(ti.i32, shape=n)
         # one scratch column past the end takes the branch-free writes of non-neighbours
         self.nbr = ti.field(ti.i32, shape=(n, self.max_neighbours + 1))
+        # blocked prefix sum of the parallel binning
+        self.scan_block = PREFIX_BLOCK
+        self.scan_blocks = (self.total_cells + 1 + PREFIX_BLOCK - 1) // PREFIX_BLOCK
+        self.block_sum = ti.field(ti.i32, shape=self.scan_blocks)
+        self.block_start = ti.field(ti.i32, shape=self.scan_blocks)
         self.overflow = ti.field(ti.i32, shape=())
         self.max_disp = ti.field(state.dtype, shape=())
         self.builds = 0
@@ -145,6 +174,45 @@ class NeighbourSearch:
             self.order[self.cell_start[c] + slot] = i
 
     @ti.kernel
+    def _prefix_blocked(self):
+        nc = self.total_cells + 1
+        B = self.scan_block
+        for b in range(self.scan_blocks):  # parallel over blocks, serial inside
+            t = 0
+            for c in range(b * B, ti.min((b + 1) * B, nc)):
+                t += self.cell_count[c]
+            self.block_sum[b] = t
+        ti.loop_config(serialize=True)
+        for b in range(self.scan_blocks):  # ~sqrt(cells) entries: short
+            if b == 0:
+                self.block_start[b] = 0
+            else:
+                self.block_start[b] = self.block_start[b - 1] + self.block_sum[b - 1]
+        for b in range(self.scan_blocks):
+            t = self.block_start[b]
+            for c in range(b * B, ti.min((b + 1) * B, nc)):
+                self.cell_start[c] = t
+                t += self.cell_count[c]
+
+    @ti.kernel
+    def _scatter_parallel(self):
+        for i in range(self.state.n):
+            c = self.particle_cell[i]
+            slot = ti.atomic_add(self.cell_cursor[c], 1)
+            self.order[self.cell_start[c] + slot] = i
+        # the atomic slots come in any order: sort each cell by particle index (a cell holds
+        # ~10 particles in 2D, ~30 in 3D; insertion sort), which is the serial scatter's order
+        for c in range(self.total_cells + 1):
+            a = self.cell_start[c]
+            for k in range(a + 1, a + self.cell_count[c]):
+                v = self.order[k]
+                m = k
+                while m > a and self.order[m - 1] > v:
+                    self.order[m] = self.order[m - 1]
+                    m -= 1
+                self.order[m] = v
+
+    @ti.kernel
     def _after_permute(self):
         # particle_cell was computed before the permutation: recompute (no atomics needed);
         # one loop, not two (each top-level loop costs a thread-pool start on the CPU)
@@ -201,8 +269,12 @@ class NeighbourSearch:
     def bin(self) -> None:
         """Counting sort of the particles into cells (``order``, ``cell_start``, ``cell_count``)."""
         self._count()
-        self._prefix()
-        self._scatter()
+        if self.binning == "serial":
+            self._prefix()
+            self._scatter()
+        else:
+            self._prefix_blocked()
+            self._scatter_parallel()
 
     def build(self) -> None:
         """Bin, optionally reorder the particle state by cell, and rebuild the Verlet list."""
@@ -258,4 +330,4 @@ class NeighbourSearch:
     def describe(self) -> dict:
         return {"cells": self.ncell, "cell_size": self.cell, "list_radius": self.radius,
                 "skin": self.skin, "max_neighbours": self.max_neighbours,
-                "periodic": self.periodic, "reorder": self.reorder}
+                "periodic": self.periodic, "reorder": self.reorder, "binning": self.binning}
