@@ -58,17 +58,21 @@ class ParticleState:
                              "3 outlet, 4 spare)", dtype="int")
         self.pid = self.add("pid", (), "core", "stable particle id", dtype="int")
 
+    def _allocate(self, shape: tuple, dtype: str):
+        """One value per particle: a scalar, vector or matrix field of the run's float type
+        (or i32)."""
+        dt = self.dtype if dtype == "float" else ti.i32
+        if shape == ():
+            return ti.field(dt, shape=self.n)
+        if len(shape) == 1:
+            return ti.Vector.field(shape[0], dt, shape=self.n)
+        return ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
+
     def add(self, name: str, shape: tuple, owner: str, doc: str, dtype: str = "float"):
         """Allocate a per-particle field (once); a second request returns the same field."""
         if name in self.fields:
             return self.fields[name]
-        dt = self.dtype if dtype == "float" else ti.i32
-        if shape == ():
-            f = ti.field(dt, shape=self.n)
-        elif len(shape) == 1:
-            f = ti.Vector.field(shape[0], dt, shape=self.n)
-        else:
-            f = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
+        f = self._allocate(tuple(shape), dtype)
         self.specs[name] = FieldSpec(name, tuple(shape), dtype, owner, doc)
         self.fields[name] = f
         setattr(self, name, f)
@@ -113,18 +117,8 @@ class ParticleState:
         """Reorder every registered field so that new[k] = old[order[k]]."""
         if not hasattr(self, "_pairs"):
             # one scratch per field (all are gathered in the same loop)
-            pairs = []
-            for name, f in self.fields.items():
-                dt = self.dtype if self.specs[name].dtype == "float" else ti.i32
-                shape = self.specs[name].shape
-                if shape == ():
-                    tmp = ti.field(dt, shape=self.n)
-                elif len(shape) == 1:
-                    tmp = ti.Vector.field(shape[0], dt, shape=self.n)
-                else:
-                    tmp = ti.Matrix.field(shape[0], shape[1], dt, shape=self.n)
-                pairs.append((f, tmp))
-            self._pairs = pairs
+            self._pairs = [(f, self._allocate(self.specs[name].shape, self.specs[name].dtype))
+                           for name, f in self.fields.items()]
             self._pair_names = list(self.fields)
         if list(self.fields) != self._pair_names:
             raise RuntimeError("a particle field was added after the first reorder; effects "
