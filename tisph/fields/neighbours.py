@@ -201,7 +201,9 @@ class NeighbourSearch:
             slot = ti.atomic_add(self.cell_cursor[c], 1)
             self.order[self.cell_start[c] + slot] = i
         # the atomic slots come in any order: sort each cell by particle index (a cell holds
-        # ~10 particles in 2D, ~30 in 3D; insertion sort), which is the serial scatter's order
+        # ~10 particles in 2D, ~30 in 3D; insertion sort), which is the serial scatter's order.
+        # The last bin holds the spare particles (1,000 in the default BFS): O(k^2) on one
+        # thread, the price of keeping the order (and so an exact resume) arch-independent
         for c in range(self.total_cells + 1):
             a = self.cell_start[c]
             for k in range(a + 1, a + self.cell_count[c]):
