@@ -14,8 +14,11 @@ share written without atomics: particles are cut into bands of cell rows, a pair
 most the next band, so the even bands and then the odd ones run in parallel. Against the
 engine's ``combined_pass`` (every pair twice, from each side) on the same state.
 
-``csr``: the same sweep written by hand reading the list with its fixed row stride (as the
-engine stores it) and compacted (CSR: offsets + one flat array), against ``combined_pass``.
+``csr``: the same sweep written by hand, against ``combined_pass``: reading the list with
+its fixed row stride (as the engine stores it); with the time-step maxima reduced in
+kernel-scope accumulators or atomics on field elements; re-reading particle i's values at
+every pair; without the periodic minimum image (timing only); and from a compacted list
+(CSR: offsets + one flat array).
 
 Each prints ms per call and ns per list entry per thread; run alone (machines are shared).
 """
@@ -105,6 +108,25 @@ def sweep_constants(model) -> dict:
             "nu": visc.scale * visc.nu, "eta2": visc.eta2, "coef": dd.coef}
 
 
+def pair_geometry(c: dict):
+    """A ti.func (xi, xj, periodic) -> (x_ij, r², ∇W): minimum image, Wendland C2 gradient."""
+    import taichi as ti
+
+    L, inv_h, c5 = c["L"], c["inv_h"], c["c5"]
+
+    @ti.func
+    def geometry(xi, xj, periodic: ti.template()):
+        d = xi - xj
+        if ti.static(periodic):
+            for a in ti.static(range(2)):
+                d[a] -= L * ti.round(d[a] / L)
+        r2 = d.dot(d)
+        t = ti.max(0.0, 1.0 - 0.5 * ti.sqrt(r2) * inv_h)
+        return d, r2, (c5 * t * t * t) * d
+
+    return geometry
+
+
 def compare(model, name: str, fn, acc, drho) -> None:
     """Time ``fn`` against combined_pass; check it reproduces the engine's rates."""
     st = model.state
@@ -151,7 +173,8 @@ def symmetric(nx: int, threads: int) -> None:
     band.from_numpy(start)
     acc = ti.Vector.field(2, ti.f32, shape=n)
     drho = ti.field(ti.f32, shape=n)
-    L, inv_h, c5, nu, eta2, coef = (c[k] for k in ("L", "inv_h", "c5", "nu", "eta2", "coef"))
+    nu, eta2, coef = c["nu"], c["eta2"], c["coef"]
+    geometry = pair_geometry(c)
 
     @ti.kernel
     def zero():
@@ -171,12 +194,7 @@ def symmetric(nx: int, threads: int) -> None:
                 ai = ti.Vector([0.0, 0.0])
                 for k in range(hcnt[i]):
                     j = hnbr[i, k]
-                    d = xi - st.x[j]
-                    for a in ti.static(range(2)):
-                        d[a] -= L * ti.round(d[a] / L)
-                    r2 = d.dot(d)
-                    t = ti.max(0.0, 1.0 - 0.5 * ti.sqrt(r2) * inv_h)
-                    gw = (c5 * t * t * t) * d
+                    d, r2, gw = geometry(xi, st.x[j], True)
                     mj, rhoj = st.m[j], st.rho[j]
                     vdg = (vi - st.v[j]).dot(gw)
                     e = d.dot(gw) / (r2 + eta2)
@@ -215,17 +233,12 @@ def csr(nx: int, threads: int) -> None:
     flat.from_numpy(flat_np)
     acc = ti.Vector.field(2, ti.f32, shape=n)
     drho = ti.field(ti.f32, shape=n)
-    L, inv_h, c5, nu, eta2, coef = (c[k] for k in ("L", "inv_h", "c5", "nu", "eta2", "coef"))
+    nu, eta2, coef = c["nu"], c["eta2"], c["coef"]
+    geometry = pair_geometry(c)
 
     @ti.func
     def pair(i, j, xi, vi, vpi, rhoi, rpi, pri, periodic: ti.template()):
-        d = xi - st.x[j]
-        if ti.static(periodic):
-            for a in ti.static(range(2)):
-                d[a] -= L * ti.round(d[a] / L)
-        r2 = d.dot(d)
-        t = ti.max(0.0, 1.0 - 0.5 * ti.sqrt(r2) * inv_h)
-        gw = (c5 * t * t * t) * d
+        d, r2, gw = geometry(xi, st.x[j], periodic)
         mj, rhoj = st.m[j], st.rho[j]
         e = d.dot(gw) / (r2 + eta2)
         dr = mj * (vi - st.v[j]).dot(gw) + coef * (rpi - st.rho_prev[j]) * e * mj / rhoj
