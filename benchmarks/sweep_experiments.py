@@ -3,6 +3,7 @@
     python benchmarks/sweep_experiments.py launch            # cost of one top-level loop
     python benchmarks/sweep_experiments.py symmetric [--nx 400]
     python benchmarks/sweep_experiments.py csr [--nx 400]
+    python benchmarks/sweep_experiments.py pad [--nx 400]
 
 ``launch``: what one Taichi kernel with one top-level (parallel) loop costs on the CPU, at
 N = 10, 10k and 160k, against the same loop serialised. Decides how many loops a step may
@@ -19,6 +20,10 @@ its fixed row stride (as the engine stores it); with the time-step maxima reduce
 kernel-scope accumulators or atomics on field elements; re-reading particle i's values at
 every pair; without the periodic minimum image (timing only); and from a compacted list
 (CSR: offsets + one flat array).
+
+``pad``: the engine's ``combined_pass`` over list rows padded to a multiple of 8 slots (the
+CPU default, ``fields/neighbours.py``) against unpadded rows, on the same state; the two are
+timed interleaved, round by round, and the median ratio printed.
 
 Each prints ms per call and ns per list entry per thread; run alone (machines are shared).
 """
@@ -314,15 +319,75 @@ def csr(nx: int, threads: int) -> None:
     compare(model, "hand, CSR", lambda: sweep(True, False, 0), acc, drho)
 
 
+def interleaved(fns: dict, rounds: int = 15, calls: int = 5) -> None:
+    """Time the callables round by round (each ``calls`` times a round), so that the
+    machine's drifts hit all alike; prints min and median ms and the median ratio of each
+    round to the first callable's."""
+    import taichi as ti
+
+    for f in fns.values():
+        f()
+    t = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, f in fns.items():
+            ti.sync()
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                f()
+            ti.sync()
+            t[k].append((time.perf_counter() - t0) / calls * 1e3)
+    base = next(iter(fns))
+    for k in fns:
+        ratio = statistics.median(b / a for a, b in zip(t[base], t[k]))
+        print(f"{k:24s} min {min(t[k]):7.2f} ms  median {statistics.median(t[k]):7.2f} ms  "
+              f"median ratio to {base}: {ratio:.3f}", flush=True)
+
+
+def pad(nx: int, threads: int) -> None:
+    from throughput import PLAIN
+
+    from tisph import backend
+    from tisph.cases.taylor_green import TaylorGreen
+    from tisph.model import Model
+
+    backend.init("cpu", "f32", threads)
+    models = {}
+    for slots in (1, 8):
+        spec = TaylorGreen({"resolution": nx, **PLAIN, "integrator": "verlet"}).build()
+        spec.list_pad = slots
+        models[slots] = Model(spec)
+        models[slots].prime()
+    a, b = models[1], models[8]
+    for _ in range(20):
+        a.step(a.dt)
+        a.next_dt()
+    for name in ("x", "v", "rho", "p", "m", "v_prev", "rho_prev", "kind", "pid"):
+        getattr(b.state, name).from_numpy(getattr(a.state, name).to_numpy())
+    for m in (a, b):
+        m.nbrs.build()
+        m.interaction.combined_pass()
+    for k in ("acc", "drho"):
+        ra, rb = getattr(a.state, k).to_numpy(), getattr(b.state, k).to_numpy()
+        print(f"{k}: padded vs unpadded, max relative difference "
+              f"{np.abs(rb - ra).max() / np.abs(ra).max():.1e}")
+    cnt = a.nbrs.nbr_count.to_numpy()
+    print(f"N={a.state.n}, {cnt.mean():.1f} list entries a row, "
+          f"{(-(-cnt // 8) * 8 - cnt).mean():.1f} padding slots a row")
+    interleaved({"combined_pass, unpadded": a.interaction.combined_pass,
+                 "combined_pass, padded 8": b.interaction.combined_pass})
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("experiment", choices=["launch", "symmetric", "csr"])
+    ap.add_argument("experiment", choices=["launch", "symmetric", "csr", "pad"])
     ap.add_argument("--nx", type=int, default=400, help="Taylor-Green lattice (400: 160k)")
     ap.add_argument("--threads", type=int, default=os.cpu_count())
     a = ap.parse_args()
     os.environ["TI_THREADS"] = str(a.threads)
     if a.experiment == "launch":
         launch(a.threads)
+    elif a.experiment == "pad":
+        pad(a.nx, a.threads)
     elif a.experiment == "symmetric":
         symmetric(a.nx, a.threads)
     else:

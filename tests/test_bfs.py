@@ -43,6 +43,30 @@ def test_geometry_no_fluid_in_solids_and_wall_layers_complete():
     assert np.allclose(np.linalg.norm(nrm, axis=1), 1.0)
 
 
+@pytest.mark.parametrize("integrator", ["kdk", "verlet"])
+def test_padded_list_sweep_equals_the_unpadded_one(integrator):
+    """The paper's BFS set-up (every pair term the step has: pressure, Cleary viscosity with
+    the SPS eddy viscosity, repulsive walls, wall functions, delta-SPH, the velocity
+    gradient, buffers): the sweep over list rows padded to 8 slots (the CPU default) gives the
+    rates of the unpadded sweep on the same start, to f32 round-off (1e-5 of the largest);
+    counting the padding slots as neighbours would add each row's first neighbour up to 7
+    more times."""
+    rates = {}
+    for pad in (1, 8):
+        sc = BackwardFacingStep({"resolution": 12, "integrator": integrator})
+        spec = sc.build()
+        spec.list_pad = pad
+        m = Model(spec)
+        assert m.nbrs.pad == pad
+        m.prime()
+        order = np.argsort(m.state.pid.to_numpy())
+        rates[pad] = {k: getattr(m.state, k).to_numpy()[order] for k in ("acc", "drho")}
+    for k in ("acc", "drho"):
+        scale = np.abs(rates[1][k]).max()
+        assert scale > 0
+        assert np.abs(rates[8][k] - rates[1][k]).max() < 1e-5 * scale, k
+
+
 def test_presets_match_paper_particle_counts():
     for key, n in (("40k", 40062), ("160k", 160122)):
         sc = BackwardFacingStep({})

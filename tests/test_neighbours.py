@@ -24,12 +24,12 @@ def listed_pairs(ns):
     return {(i, int(nb[i, k])) for i in range(len(cnt)) for k in range(cnt[i])}
 
 
-def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True):
+def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True, pad=None):
     st = ParticleState(len(x), dim)
     st.from_numpy({"x": x, "kind": np.full(len(x), FLUID) if kinds is None else kinds,
                    "pid": np.arange(len(x))})
     ns = NeighbourSearch(st, lo, hi, periodic, support, dx=support / 2.6, reorder=reorder,
-                         max_neighbours=400)
+                         max_neighbours=400, pad=pad)
     ns.build()
     return st, ns
 
@@ -57,6 +57,26 @@ def test_list_equals_brute_force(dim, periodic, reorder):
     if reorder:
         cells = ns.particle_cell.to_numpy()
         assert np.all(np.diff(cells) >= 0), "state not sorted by cell after reorder"
+
+
+@pytest.mark.parametrize("pad", [1, 8, 5])
+def test_padding_slots_repeat_the_first_neighbour(pad):
+    """A row runs to ``padded(count)``, a multiple of ``pad`` (within the row width); the
+    slots past the count hold the row's first neighbour, a real particle index (a sweep
+    treats them as lying beyond the support), and the counted part is the exact list."""
+    rng = np.random.default_rng(11)
+    x = rng.uniform(0, 1, (700, 2))
+    st, ns = make(x, 2, [0.0, 0.0], [1.0, 1.0], [True, False], 0.1, pad=pad)
+    assert ns.width % pad == 0 and ns.width > ns.max_neighbours
+    cnt, nb = ns.nbr_count.to_numpy(), ns.nbr.to_numpy()
+    assert cnt.min() > 0
+    for i in range(len(cnt)):
+        end = min(-(-cnt[i] // pad) * pad, ns.width)
+        assert np.all(nb[i, cnt[i]:end] == nb[i, 0]), i
+    xs = st.x.to_numpy().astype(float)
+    r = brute_pairs(xs, ns.radius, [1.0, 1.0], [True, False])
+    want = {(i, j) for i, j in zip(*np.nonzero(r < ns.radius * (1 - 1e-5)))}
+    assert want <= listed_pairs(ns)
 
 
 def test_spare_particles_are_excluded():

@@ -71,6 +71,7 @@ class ModelSpec:
     dt: dict = field(default_factory=dict)  # cfl, force, viscous, fixed_dt, limiter
     reorder: bool = True
     skin: float = 0.15
+    list_pad: int | None = None  # list rows padded to a multiple of this (None: 8 on CPU)
     integrator: str = "kdk"  # "kdk" (two sweeps a step) or "verlet" (one; physics/verlet.py)
     euler_interval: int = 40  # verlet: an Euler step every this many steps
 
@@ -92,7 +93,8 @@ class Model:
         self.turbulence = spec.turbulence if spec.turbulence is not None else NoTurbulence()
         d = spec.domain
         self.nbrs = NeighbourSearch(self.state, d.lo, d.hi, d.periodic, self.kernel.support,
-                                    spec.dx, skin=spec.skin, reorder=spec.reorder)
+                                    spec.dx, skin=spec.skin, reorder=spec.reorder,
+                                    pad=spec.list_pad)
         if spec.integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator {spec.integrator!r}: "
                              f"{', '.join(INTEGRATORS)}")

@@ -15,6 +15,14 @@ displacement since the last build exceeds half the skin (or a pass asks for it, 
 particles were recycled at an open boundary). At every rebuild the particle state is
 reordered by cell (``reorder=True``), which keeps neighbours close in memory.
 
+Padding (``pad``, 8 on the CPU): a row of the list is filled past its count up to a multiple
+of ``pad`` with copies of its first neighbour. LLVM vectorizes the sweep's loop over a row
+8 entries at a time (AVX2 gathers) and finishes the rest with scalar iterations, each about
+3× dearer; a sweep that runs to ``padded(count)`` and treats the padding slots as lying beyond
+the support (``beyond``: every term is exactly zero there) skips that scalar tail
+(``benchmarks/sweep_experiments.py pad``). On a GPU a row is one thread's serial loop:
+``pad`` = 1 there.
+
 Dimension-generic: all loops over axes are ``ti.static``; periodicity is fixed per axis.
 """
 
@@ -41,8 +49,13 @@ def _on_cpu() -> bool:
 class NeighbourSearch:
     def __init__(self, state: ParticleState, lo, hi, periodic, support: float, dx: float,
                  skin: float = 0.15, reorder: bool = True, max_neighbours: int | None = None,
-                 binning: str | None = None):
+                 binning: str | None = None, pad: int | None = None):
         dim = state.dim
+        if pad is None:
+            pad = 8 if _on_cpu() else 1
+        if pad < 1:
+            raise ValueError("pad must be a positive number of list slots")
+        self.pad = int(pad)
         if binning is None:
             binning = "serial" if _on_cpu() else "parallel"
         if binning not in ("serial", "parallel"):
@@ -87,8 +100,10 @@ class NeighbourSearch:
         self.order = ti.field(ti.i32, shape=n)
         self.x_ref = ti.Vector.field(dim, state.dtype, shape=n)
         self.nbr_count = ti.field(ti.i32, shape=n)
-        # one scratch column past the end takes the branch-free writes of non-neighbours
-        self.nbr = ti.field(ti.i32, shape=(n, self.max_neighbours + 1))
+        # one scratch column past the end takes the branch-free writes of non-neighbours;
+        # the row is a whole number of padding blocks
+        self.width = -(-(self.max_neighbours + 1) // self.pad) * self.pad
+        self.nbr = ti.field(ti.i32, shape=(n, self.width))
         # blocked prefix sum of the parallel binning
         self.scan_block = PREFIX_BLOCK
         self.scan_blocks = (self.total_cells + 1 + PREFIX_BLOCK - 1) // PREFIX_BLOCK
@@ -108,6 +123,20 @@ class NeighbourSearch:
             if ti.static(self.periodic[a]):
                 d[a] -= self.length[a] * ti.round(d[a] * (1.0 / self.length[a]))
         return d
+
+    @ti.func
+    def padded(self, count):
+        """The row length a sweep runs to: ``count`` rounded up to a multiple of ``pad``
+        (slots from ``count`` on hold a real neighbour's index; see ``beyond``)."""
+        return ti.min((count + self.pad - 1) // self.pad * self.pad, self.width)
+
+    @ti.func
+    def beyond(self):
+        """A separation vector of length ``radius``, beyond the kernel support: a sweep puts
+        it in place of x_ij at a padding slot, where every pair term is then exactly zero."""
+        e = ti.Vector.zero(float, self.dim)
+        e[0] = self.radius
+        return e
 
     @ti.func
     def wrap(self, x):
@@ -256,7 +285,11 @@ class NeighbourSearch:
                             cnt += ti.select((j != i) & (d.dot(d) < r2), 1, 0)
                 if cnt > self.max_neighbours:
                     ti.atomic_max(self.overflow[None], cnt)
-            self.nbr_count[i] = ti.min(cnt, self.max_neighbours)
+            cnt = ti.min(cnt, self.max_neighbours)
+            if ti.static(self.pad > 1):
+                for k in range(cnt, self.padded(cnt)):
+                    self.nbr[i, k] = self.nbr[i, 0]
+            self.nbr_count[i] = cnt
             self.x_ref[i] = self.state.x[i]
 
     @ti.kernel
@@ -332,4 +365,5 @@ class NeighbourSearch:
     def describe(self) -> dict:
         return {"cells": self.ncell, "cell_size": self.cell, "list_radius": self.radius,
                 "skin": self.skin, "max_neighbours": self.max_neighbours,
-                "periodic": self.periodic, "reorder": self.reorder, "binning": self.binning}
+                "periodic": self.periodic, "reorder": self.reorder, "binning": self.binning,
+                "pad": self.pad}

@@ -58,9 +58,13 @@ class FusedInteraction:
         if k == FLUID or k == INLET or k == OUTLET:
             xi = s.x[i]
             vi = s.v[i]
-            for n in range(self.nbrs.nbr_count[i]):
+            cnt = self.nbrs.nbr_count[i]
+            for n in range(self.nbrs.padded(cnt)):
                 j = self.nbrs.nbr[i, n]
                 xij = self.nbrs.delta(xi, s.x[j])
+                if ti.static(self.nbrs.pad > 1):
+                    # a padding slot (``neighbours.py``): beyond the support, zero terms
+                    xij = ti.select(n < cnt, xij, self.nbrs.beyond())
                 r = xij.norm()
                 gw = self.kernel.grad(xij, r)
                 if ti.static(density):
