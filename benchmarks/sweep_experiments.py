@@ -4,6 +4,7 @@
     python benchmarks/sweep_experiments.py symmetric [--nx 400]
     python benchmarks/sweep_experiments.py csr [--nx 400]
     python benchmarks/sweep_experiments.py pad [--nx 400]
+    python benchmarks/sweep_experiments.py listbuild [--nx 400]
 
 ``launch``: what one Taichi kernel with one top-level (parallel) loop costs on the CPU, at
 N = 10, 10k and 160k, against the same loop serialised. Decides how many loops a step may
@@ -24,6 +25,12 @@ every pair; without the periodic minimum image (timing only); and from a compact
 ``pad``: the engine's ``combined_pass`` over list rows padded to a multiple of 8 slots (the
 CPU default, ``fields/neighbours.py``) against unpadded rows, on the same state; the two are
 timed interleaved, round by round, and the median ratio printed.
+
+``listbuild``: the two list builds of ``fields/neighbours.py`` on the same state, timed
+interleaved: ``runs`` (the CPU default: 3^(d−1) runs of 3 cells, a periodic image shift per
+run, candidates tested 32 at a time into a bit mask) and ``cells`` (one cell and one
+candidate at a time, minimum image per candidate; the off-CPU build). Checks that both give
+the same lists.
 
 Each prints ms per call and ns per list entry per thread; run alone (machines are shared).
 """
@@ -377,15 +384,36 @@ def pad(nx: int, threads: int) -> None:
                  "combined_pass, padded 8": b.interaction.combined_pass})
 
 
+def listbuild(nx: int, threads: int) -> None:
+    from tisph.fields.neighbours import NeighbourSearch
+
+    model = plain_model(nx, threads)
+    a = model.nbrs
+    b = NeighbourSearch(model.state, a.lo, a.hi, a.periodic, a.support, model.dx,
+                        skin=a.skin / a.support, build="cells")
+    a.build()
+    b.build()  # the state is already sorted by cell: the reorder leaves it as it is
+    ca, cb = a.nbr_count.to_numpy(), b.nbr_count.to_numpy()
+    la, lb = a.nbr.to_numpy(), b.nbr.to_numpy()
+    same = (ca == cb).all() and all(set(la[i, :ca[i]]) == set(lb[i, :cb[i]])
+                                    for i in range(len(ca)))
+    print(f"N={model.state.n}: {ca.mean():.1f} list entries a row; the two builds give "
+          f"{'the same' if same else 'DIFFERENT'} lists")
+    interleaved({"_build_list, cells": b._build_list, "_build_list, runs": a._build_list,
+                 "whole build (runs)": a.build})
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("experiment", choices=["launch", "symmetric", "csr", "pad"])
+    ap.add_argument("experiment", choices=["launch", "symmetric", "csr", "pad", "listbuild"])
     ap.add_argument("--nx", type=int, default=400, help="Taylor-Green lattice (400: 160k)")
     ap.add_argument("--threads", type=int, default=os.cpu_count())
     a = ap.parse_args()
     os.environ["TI_THREADS"] = str(a.threads)
     if a.experiment == "launch":
         launch(a.threads)
+    elif a.experiment == "listbuild":
+        listbuild(a.nx, a.threads)
     elif a.experiment == "pad":
         pad(a.nx, a.threads)
     elif a.experiment == "symmetric":

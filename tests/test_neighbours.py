@@ -24,12 +24,12 @@ def listed_pairs(ns):
     return {(i, int(nb[i, k])) for i in range(len(cnt)) for k in range(cnt[i])}
 
 
-def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True, pad=None):
+def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True, pad=None, build=None):
     st = ParticleState(len(x), dim)
     st.from_numpy({"x": x, "kind": np.full(len(x), FLUID) if kinds is None else kinds,
                    "pid": np.arange(len(x))})
     ns = NeighbourSearch(st, lo, hi, periodic, support, dx=support / 2.6, reorder=reorder,
-                         max_neighbours=400, pad=pad)
+                         max_neighbours=400, pad=pad, build=build)
     ns.build()
     return st, ns
 
@@ -38,14 +38,23 @@ def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True, pad=None):
                                                   (2, (True, True), True),
                                                   (2, (True, False), False),
                                                   (3, (False, False, False), True),
-                                                  (3, (True, False, True), True)])
-def test_list_equals_brute_force(dim, periodic, reorder):
+                                                  (3, (True, False, True), True),
+                                                  (3, (True, True, True), False)])
+@pytest.mark.parametrize("build", ["runs", "cells"])
+def test_list_equals_brute_force(dim, periodic, reorder, build):
+    """Both list builds (the CPU's bit-mask runs, the per-cell one used off the CPU), with
+    and without the reorder, on open and periodic axes."""
     rng = np.random.default_rng(dim * 7 + sum(periodic))
     n = 900 if dim == 2 else 1200
     box = np.array([1.0, 0.8, 0.6][:dim])
     x = rng.uniform(0, 1, (n, dim)) * box
     support = 0.1
-    st, ns = make(x, dim, [0.0] * dim, list(box), list(periodic), support, reorder=reorder)
+    # a few particles exactly on the box faces (x = lo, x = hi): a periodic image of hi is lo
+    x[:4] = 0.0
+    x[4:8] = box
+    st, ns = make(x, dim, [0.0] * dim, list(box), list(periodic), support, reorder=reorder,
+                  build=build)
+    assert ns.list_build == build
     xs = st.x.to_numpy().astype(float)  # reordered by cell
     r = brute_pairs(xs, ns.radius, box, periodic)
     got = listed_pairs(ns)
@@ -77,6 +86,15 @@ def test_padding_slots_repeat_the_first_neighbour(pad):
     r = brute_pairs(xs, ns.radius, [1.0, 1.0], [True, False])
     want = {(i, j) for i, j in zip(*np.nonzero(r < ns.radius * (1 - 1e-5)))}
     assert want <= listed_pairs(ns)
+
+
+def test_particle_off_the_periodic_box_is_refused():
+    """A particle more than half a cell outside a periodic axis (a mover that forgot to
+    wrap) stops the build with a message, instead of a list that misses its images."""
+    x = np.random.default_rng(3).uniform(0, 1, (300, 2))
+    x[17] = [1.2, 0.5]
+    with pytest.raises(RuntimeError, match="outside the box on a periodic axis"):
+        make(x, 2, [0.0, 0.0], [1.0, 1.0], [True, False], 0.1)
 
 
 def test_spare_particles_are_excluded():

@@ -15,6 +15,14 @@ displacement since the last build exceeds half the skin (or a pass asks for it, 
 particles were recycled at an open boundary). At every rebuild the particle state is
 reordered by cell (``reorder=True``), which keeps neighbours close in memory.
 
+The list build (``build``): on the CPU ``"runs"``, which walks the 3^d cells as 3^(d−1) runs
+of 3 cells contiguous in memory along axis 0, shifts by the periodic image once per run
+instead of a minimum image per candidate, and tests 32 candidates at a time into a bit mask
+(a fixed-length loop that LLVM vectorizes) before appending the set bits: 1.8× faster than
+``"cells"`` at 160k particles (``benchmarks/sweep_experiments.py listbuild``). ``"cells"``
+(one cell, one candidate at a time, branch-free) is the build off the CPU, where the masked
+lanes would be serial work.
+
 Padding (``pad``, 8 on the CPU): a row of the list is filled past its count up to a multiple
 of ``pad`` with copies of its first neighbour. LLVM vectorizes the sweep's loop over a row
 8 entries at a time (AVX2 gathers) and finishes the rest with scalar iterations, each about
@@ -35,6 +43,7 @@ import taichi as ti
 from .state import SPARE, ParticleState
 
 PREFIX_BLOCK = 256  # cells per block of the parallel prefix sum
+CHUNK = 32  # candidates tested at once into a bit mask by the CPU list build
 
 
 def _on_cpu() -> bool:
@@ -49,8 +58,14 @@ def _on_cpu() -> bool:
 class NeighbourSearch:
     def __init__(self, state: ParticleState, lo, hi, periodic, support: float, dx: float,
                  skin: float = 0.15, reorder: bool = True, max_neighbours: int | None = None,
-                 binning: str | None = None, pad: int | None = None):
+                 binning: str | None = None, pad: int | None = None,
+                 build: str | None = None):
         dim = state.dim
+        if build is None:
+            build = "runs" if _on_cpu() else "cells"
+        if build not in ("runs", "cells"):
+            raise ValueError("build must be 'runs' or 'cells'")
+        self.list_build = build
         if pad is None:
             pad = 8 if _on_cpu() else 1
         if pad < 1:
@@ -110,6 +125,7 @@ class NeighbourSearch:
         self.block_sum = ti.field(ti.i32, shape=self.scan_blocks)
         self.block_start = ti.field(ti.i32, shape=self.scan_blocks)
         self.overflow = ti.field(ti.i32, shape=())
+        self.outside = ti.field(ti.i32, shape=())  # 1 + a particle off the periodic box
         self.max_disp = ti.field(state.dtype, shape=())
         self.builds = 0
         self.force_rebuild = True
@@ -151,14 +167,15 @@ class NeighbourSearch:
 
     @ti.func
     def cell_of(self, x):
+        """The cell holding x, clamped into the grid on every axis: on a periodic axis the
+        movers keep x in [lo, hi] (``wrap``; ``build`` refuses a particle outside), and
+        clamping, unlike a modulo, keeps a particle's cell and its coordinate consistent
+        (x = hi after rounding stays in the last cell), which the per-run image shift of
+        the CPU list build relies on."""
         c = ti.Vector.zero(ti.i32, self.dim)
         for a in ti.static(range(self.dim)):
             k = ti.cast(ti.floor((x[a] - self.lo[a]) / self.cell[a]), ti.i32)
-            if ti.static(self.periodic[a]):
-                k = (k % self.ncell[a] + self.ncell[a]) % self.ncell[a]
-            else:
-                k = ti.min(ti.max(k, 0), self.ncell[a] - 1)
-            c[a] = k
+            c[a] = ti.min(ti.max(k, 0), self.ncell[a] - 1)
         return c
 
     @ti.func
@@ -176,10 +193,17 @@ class NeighbourSearch:
         for c in self.cell_count:
             self.cell_count[c] = 0
             self.cell_cursor[c] = 0
+        self.outside[None] = 0
         for i in range(self.state.n):
             c = self.total_cells
             if self.state.kind[i] != SPARE:
-                c = self.linear(self.cell_of(self.state.x[i]))
+                x = self.state.x[i]
+                for a in ti.static(range(self.dim)):
+                    if ti.static(self.periodic[a]):
+                        slack = 0.5 * self.cell[a]
+                        if x[a] < self.lo[a] - slack or x[a] > self.hi[a] + slack:
+                            self.outside[None] = i + 1
+                c = self.linear(self.cell_of(x))
             self.particle_cell[i] = c
             ti.atomic_add(self.cell_count[c], 1)
 
@@ -258,31 +282,13 @@ class NeighbourSearch:
     @ti.kernel
     def _build_list(self):
         self.overflow[None] = 0
-        r2 = self.radius * self.radius
         for i in range(self.state.n):
             cnt = 0
             if self.state.kind[i] != SPARE:
-                xi = self.state.x[i]
-                ci = self.cell_of(xi)
-                for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
-                    cj = ci + off
-                    inside = True
-                    for a in ti.static(range(self.dim)):
-                        if ti.static(self.periodic[a]):
-                            cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
-                        else:
-                            if cj[a] < 0 or cj[a] >= self.ncell[a]:
-                                inside = False
-                    if inside:
-                        lin = self.linear(cj)
-                        s0 = self.cell_start[lin]
-                        for s in range(s0, s0 + self.cell_count[lin]):
-                            # branch-free: always write, advance only for a neighbour (the slot
-                            # after the last one, or the scratch column, takes the rest)
-                            j = self.order[s]
-                            d = self.delta(xi, self.state.x[j])
-                            self.nbr[i, ti.min(cnt, self.max_neighbours)] = j
-                            cnt += ti.select((j != i) & (d.dot(d) < r2), 1, 0)
+                if ti.static(self.list_build == "runs"):
+                    cnt = self._list_runs(i)
+                else:
+                    cnt = self._list_cells(i)
                 if cnt > self.max_neighbours:
                     ti.atomic_max(self.overflow[None], cnt)
             cnt = ti.min(cnt, self.max_neighbours)
@@ -291,6 +297,108 @@ class NeighbourSearch:
                     self.nbr[i, k] = self.nbr[i, 0]
             self.nbr_count[i] = cnt
             self.x_ref[i] = self.state.x[i]
+
+    @ti.func
+    def _list_cells(self, i):
+        """Particle i's list from its 3^d cells, one candidate at a time, branch-free: every
+        candidate is written, the count advances only for a neighbour (the slot after the
+        last one, or the scratch column, takes the rest). Returns the count."""
+        r2 = self.radius * self.radius
+        cnt = 0
+        xi = self.state.x[i]
+        ci = self.cell_of(xi)
+        for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+            cj = ci + off
+            inside = True
+            for a in ti.static(range(self.dim)):
+                if ti.static(self.periodic[a]):
+                    cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
+                else:
+                    if cj[a] < 0 or cj[a] >= self.ncell[a]:
+                        inside = False
+            if inside:
+                lin = self.linear(cj)
+                s0 = self.cell_start[lin]
+                for s in range(s0, s0 + self.cell_count[lin]):
+                    j = self.order[s]
+                    d = self.delta(xi, self.state.x[j])
+                    self.nbr[i, ti.min(cnt, self.max_neighbours)] = j
+                    cnt += ti.select((j != i) & (d.dot(d) < r2), 1, 0)
+        return cnt
+
+    @ti.func
+    def _list_runs(self, i):
+        """Particle i's list (the CPU build): the 3^d cells are walked as 3^(d−1) runs of 3
+        cells contiguous along axis 0 (plus the cell across a periodic axis-0 edge), with
+        the periodic image shift fixed per run (no minimum image per candidate). A run is
+        tested ``CHUNK`` candidates at a time into a bit mask, a loop of fixed length that
+        LLVM vectorizes; the set bits, lowest first, are then appended. Returns the count."""
+        r2 = self.radius * self.radius
+        chunk = ti.static(CHUNK)
+        n = self.state.n
+        cnt = 0
+        xi = self.state.x[i]
+        ci = self.cell_of(xi)
+        for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * (self.dim - 1))))):
+            shift = ti.Vector.zero(float, self.dim)
+            row = 0  # the linear index of (0, ci[1] + off[0], ...)
+            stride = self.ncell[0]
+            inside = True
+            for a in ti.static(range(1, self.dim)):
+                c = ci[a] + off[a - 1]
+                if ti.static(self.periodic[a]):
+                    if c < 0:
+                        c += self.ncell[a]
+                        shift[a] = -self.length[a]
+                    if c >= self.ncell[a]:
+                        c -= self.ncell[a]
+                        shift[a] = self.length[a]
+                else:
+                    if c < 0 or c >= self.ncell[a]:
+                        inside = False
+                row += c * stride
+                stride *= self.ncell[a]
+            if inside:
+                for part in ti.static(range(2 if self.periodic[0] else 1)):
+                    a0 = ti.max(ci[0] - 1, 0)
+                    a1 = ti.min(ci[0] + 1, self.ncell[0] - 1)
+                    sh = shift
+                    if ti.static(part == 1):  # the cell across the periodic axis-0 edge
+                        a1 = -1
+                        if ci[0] == 0:
+                            a0 = self.ncell[0] - 1
+                            a1 = a0
+                            sh[0] = -self.length[0]
+                        if ci[0] == self.ncell[0] - 1:
+                            a0 = 0
+                            a1 = 0
+                            sh[0] = self.length[0]
+                    if a1 >= a0:
+                        s0 = self.cell_start[row + a0]
+                        s1 = self.cell_start[row + a1] + self.cell_count[row + a1]
+                        xs = xi - sh
+                        base = s0
+                        while base < s1:
+                            mask = ti.u32(0)
+                            for t in range(chunk):
+                                s = ti.min(base + t, n - 1)
+                                j = s
+                                if ti.static(not self.reorder):
+                                    j = self.order[s]
+                                d = xs - self.state.x[j]
+                                near = (base + t < s1) & (j != i) & (d.dot(d) < r2)
+                                mask |= ti.select(near, ti.u32(1) << ti.u32(t), ti.u32(0))
+                            while mask != 0:
+                                low = mask & (~mask + ti.u32(1))
+                                b = ti.cast(chunk - 1 - ti.math.clz(low), ti.i32)
+                                j = base + b
+                                if ti.static(not self.reorder):
+                                    j = self.order[base + b]
+                                self.nbr[i, ti.min(cnt, self.max_neighbours)] = j
+                                cnt += 1
+                                mask ^= low
+                            base += chunk
+        return cnt
 
     @ti.kernel
     def _max_displacement(self) -> float:
@@ -314,6 +422,11 @@ class NeighbourSearch:
     def build(self) -> None:
         """Bin, optionally reorder the particle state by cell, and rebuild the Verlet list."""
         self.bin()
+        off = int(self.outside[None])
+        if off:
+            raise RuntimeError(
+                f"particle {off - 1} lies outside the box on a periodic axis: whatever moves "
+                "particles must bring them back into [lo, hi) with NeighbourSearch.wrap")
         if self.reorder:
             self.state.permute(self.order)
             self._after_permute()
@@ -366,4 +479,4 @@ class NeighbourSearch:
         return {"cells": self.ncell, "cell_size": self.cell, "list_radius": self.radius,
                 "skin": self.skin, "max_neighbours": self.max_neighbours,
                 "periodic": self.periodic, "reorder": self.reorder, "binning": self.binning,
-                "pad": self.pad}
+                "pad": self.pad, "list_build": self.list_build}
