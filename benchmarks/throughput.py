@@ -4,11 +4,16 @@ Prints particle-steps per second (N × steps / wall second), seconds per step of
 the scaling of cost per particle-step from 10k to 160k, and — when PySPH is installed by
 ``../shared/peers/pysph/setup.sh`` (venv /tmp/peer-pysph) — PySPH's WCSPH Taylor–Green on the
 same N in the same script, and the ratio, per step and per unit of simulated time (each
-code at its own stable Δt). Timings are the median of three blocks of steps. Results go to
-benchmarks/results/throughput.json and .md.
+code at its own stable Δt). Results go to benchmarks/results/throughput.json and .md.
+
+The machine is shared and its speed drifts by up to 1.5–2× over minutes, so at each N the
+measurements are taken in ``--rounds`` rounds (each round: every tisph configuration, three
+blocks of steps, then PySPH serial and OpenMP) and each code's fastest round is reported, with
+the spread of the rounds (slowest/fastest). Ratios are fastest against fastest.
 
     python benchmarks/throughput.py [--sizes 100,200,400] [--steps 200] [--threads 2]
                                     [--pysph] [--accurate] [--bare] [--precision f32]
+                                    [--rounds 2]
 """
 
 import argparse
@@ -67,9 +72,7 @@ def profiled_steps(model, steps: int) -> dict:
 
 def timed_steps(model, steps: int, warmup: int = 20, repeats: int = 1) -> float:
     """Wall seconds of ``steps`` steps after ``warmup`` steps of compiling and warming up;
-    with ``repeats`` > 1, the median of that many timed blocks (the machine is shared)."""
-    import statistics
-
+    with ``repeats`` > 1, the fastest of that many timed blocks (the machine is shared)."""
     import taichi as ti
 
     if not model.primed:
@@ -86,26 +89,47 @@ def timed_steps(model, steps: int, warmup: int = 20, repeats: int = 1) -> float:
             model.next_dt()
         ti.sync()
         walls.append(time.perf_counter() - t0)
-    return statistics.median(walls)
+    return min(walls)
+
+
+class TisphCase:
+    """One tisph configuration at one N, built once and timed in each round."""
+
+    def __init__(self, nx: int, steps: int, params: dict):
+        from tisph.cases.taylor_green import TaylorGreen
+        from tisph.model import Model
+
+        self.steps = steps
+        self.model = Model(TaylorGreen({"resolution": nx, **params}).build())
+        self.walls = []
+        self.per_pass = None
+
+    def time_round(self) -> None:
+        self.walls.append(timed_steps(self.model, self.steps, warmup=0 if self.walls else 20,
+                                      repeats=3))
+        if self.per_pass is None:
+            self.per_pass = profiled_steps(self.model, max(20, self.steps // 4))
+
+    def result(self) -> dict:
+        model, steps = self.model, self.steps
+        wall = min(self.walls)
+        cnt = model.nbrs.nbr_count.to_numpy()
+        n = model.state.n
+        return {"code": "tisph", "N": n, "steps": steps, "wall_s": wall,
+                "psteps_per_s": n * steps / wall, "s_per_step": wall / steps,
+                "round_spread": max(self.walls) / wall, "rounds": len(self.walls),
+                "dt": model.dt, "ptime_per_s": n * steps * model.dt / wall,
+                "mean_neighbours": float(cnt.mean()), "list_radius_over_dx":
+                model.nbrs.radius / model.dx,
+                "support_over_dx": model.kernel.support / model.dx,
+                "per_pass_s": self.per_pass, "list_builds": model.nbrs.builds}
 
 
 def run_tisph(nx: int, steps: int, params: dict) -> dict:
-
-    from tisph.cases.taylor_green import TaylorGreen
-    from tisph.model import Model
-
-    sc = TaylorGreen({"resolution": nx, **params})
-    model = Model(sc.build())
-    wall = timed_steps(model, steps, repeats=3)
-    per_pass = profiled_steps(model, max(20, steps // 4))
-    cnt = model.nbrs.nbr_count.to_numpy()
-    n = model.state.n
-    return {"code": "tisph", "N": n, "steps": steps, "wall_s": wall,
-            "psteps_per_s": n * steps / wall, "s_per_step": wall / steps,
-            "dt": model.dt, "ptime_per_s": n * steps * model.dt / wall,
-            "mean_neighbours": float(cnt.mean()), "list_radius_over_dx":
-            model.nbrs.radius / model.dx, "support_over_dx": model.kernel.support / model.dx,
-            "per_pass_s": per_pass, "list_builds": model.nbrs.builds}
+    """One configuration timed in one round (what other benchmarks call)."""
+    case = TisphCase(nx, steps, params)
+    case.time_round()
+    return case.result()
 
 
 def run_pysph(nx: int, mode: str) -> dict | None:
@@ -148,56 +172,80 @@ def main() -> None:
                     help="also time the configuration of the bare step in shared/notes")
     ap.add_argument("--integrators", default="kdk,verlet",
                     help="time integrators of the plain-WCSPH rows (comma separated)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="rounds of measurement at each N; each code's fastest is reported")
     ap.add_argument("--out", default=str(HERE / "results" / "throughput"))
     a = ap.parse_args()
     from tisph import backend
 
     backend.init(a.arch, a.precision, a.threads if a.arch == "cpu" else None)
     rows = []
+    integrators = a.integrators.split(",")
     for nx in [int(s) for s in a.sizes.split(",")]:
+        cases = {}
         if a.accurate:
-            acc = run_tisph(nx, a.steps, {})
-            acc.update(arch=a.arch, mode="scene default (accurate)")
-            rows.append(acc)
-            print(f"tisph  N={acc['N']:>7d} {acc['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
-                  "(taylor-green defaults: h=1.6dx, shifting, renormalised viscosity)", flush=True)
+            cases["accurate"] = (TisphCase(nx, a.steps, {}), {"mode": "scene default (accurate)"})
         if a.bare:
-            for integ in a.integrators.split(","):
-                b = run_tisph(nx, a.steps, {**BARE, "integrator": integ})
-                b.update(arch=a.arch, integrator=integ,
-                         mode=f"bare-step configuration (h = 1.3 dx, no delta-SPH), {integ}")
-                rows.append(b)
-                print(f"tisph  N={b['N']:>7d} {b['psteps_per_s'] / 1e6:6.2f} M "
-                      f"particle-steps/s (bare-step configuration, {integ}, "
-                      f"{b['mean_neighbours']:.1f} list entries; the note's bare step: 18 M "
-                      "on 2 threads)", flush=True)
+            for integ in integrators:
+                cases[f"bare-{integ}"] = (
+                    TisphCase(nx, a.steps, {**BARE, "integrator": integ}),
+                    {"integrator": integ,
+                     "mode": f"bare-step configuration (h = 1.3 dx, no delta-SPH), {integ}"})
+        for integ in integrators:
+            cases[f"plain-{integ}"] = (
+                TisphCase(nx, a.steps, {**PLAIN, "integrator": integ}),
+                {"integrator": integ, "mode": f"plain WCSPH, {integ}, {a.arch} {a.threads}T"})
+        peer_runs = {"serial": [], "omp": []}
+        for rnd in range(a.rounds):
+            for key, (case, _) in cases.items():
+                case.time_round()
+                print(f"round {rnd + 1}  tisph {key:14s} N={case.model.state.n:>7d} "
+                      f"{case.model.state.n * case.steps / case.walls[-1] / 1e6:6.2f} M "
+                      "particle-steps/s", flush=True)
+            if a.pysph:
+                for mode, runs in peer_runs.items():
+                    p = run_pysph(nx, mode)
+                    if p:
+                        runs.append(p)
+                        if "psteps_per_s" in p:
+                            print(f"round {rnd + 1}  pysph {mode:14s} N={p['N']:>7d} "
+                                  f"{p['psteps_per_s'] / 1e6:6.2f} M particle-steps/s",
+                                  flush=True)
+        peers = {}
+        for mode, runs in peer_runs.items():
+            ok = [p for p in runs if "psteps_per_s" in p]
+            if ok:
+                best = min(ok, key=lambda p: p["wall_s"] / p["steps"])
+                slowest = max(p["wall_s"] / p["steps"] for p in ok)
+                peers[mode] = {**best, "rounds": len(ok),
+                               "round_spread": slowest / (best["wall_s"] / best["steps"])}
+            elif runs:
+                peers[mode] = runs[-1]
         plain = {}
-        for integ in a.integrators.split(","):
-            r = run_tisph(nx, a.steps, {**PLAIN, "integrator": integ})
-            r.update(arch=a.arch, mode=f"plain WCSPH, {integ}, {a.arch} {a.threads}T",
-                     integrator=integ)
+        for key, (case, extra) in cases.items():
+            r = {**case.result(), "arch": a.arch, **extra}
             rows.append(r)
-            plain[integ] = r
+            if key.startswith("plain-"):
+                plain[extra["integrator"]] = r
             print(f"tisph  N={r['N']:>7d} {r['psteps_per_s'] / 1e6:6.2f} M particle-steps/s "
-                  f"({integ}: {r['s_per_step'] * 1e3:.2f} ms/step, "
-                  f"{r['mean_neighbours']:.1f} neighbours)", flush=True)
-            print("        per pass (ms): " + ", ".join(
-                f"{k.strip()}={v * 1e3:.3f}" for k, v in r["per_pass_s"].items()), flush=True)
-        if a.pysph:
-            for mode in ("serial", "omp"):
-                p = run_pysph(nx, mode)
-                if p and "psteps_per_s" in p:
-                    for integ, r in plain.items():
-                        p[f"ratio_{integ}_over_pysph"] = r["psteps_per_s"] / p["psteps_per_s"]
-                        p[f"time_ratio_{integ}_over_pysph"] = (r["ptime_per_s"]
-                                                               / p["ptime_per_s"])
-                        print(f"pysph  N={p['N']:>7d} {p['psteps_per_s'] / 1e6:6.2f} M "
-                              f"particle-steps/s ({mode}); tisph {integ}/pysph = "
-                              f"{p[f'ratio_{integ}_over_pysph']:.1f}x per step, "
-                              f"{p[f'time_ratio_{integ}_over_pysph']:.1f}x per unit of sim "
-                              f"time (dt {r['dt']:.3g} vs {p['dt']:.3g})", flush=True)
-                if p:
-                    rows.append(p)
+                  f"({r['mode']}: {r['s_per_step'] * 1e3:.2f} ms/step, "
+                  f"{r['mean_neighbours']:.1f} list entries, rounds spread "
+                  f"{r['round_spread']:.2f}x)", flush=True)
+            if key.startswith("plain-"):
+                print("        per pass (ms): " + ", ".join(
+                    f"{k.strip()}={v * 1e3:.3f}" for k, v in r["per_pass_s"].items()),
+                    flush=True)
+        for mode, p in peers.items():
+            if "psteps_per_s" in p:
+                for integ, r in plain.items():
+                    p[f"ratio_{integ}_over_pysph"] = r["psteps_per_s"] / p["psteps_per_s"]
+                    p[f"time_ratio_{integ}_over_pysph"] = r["ptime_per_s"] / p["ptime_per_s"]
+                    print(f"pysph  N={p['N']:>7d} {p['psteps_per_s'] / 1e6:6.2f} M "
+                          f"particle-steps/s ({mode}); tisph {integ}/pysph = "
+                          f"{p[f'ratio_{integ}_over_pysph']:.1f}x per step, "
+                          f"{p[f'time_ratio_{integ}_over_pysph']:.1f}x per unit of sim "
+                          f"time (dt {r['dt']:.3g} vs {p['dt']:.3g})", flush=True)
+            rows.append(p)
     scale = {}
     for integ in a.integrators.split(","):
         ti_rows = [r for r in rows if r["code"] == "tisph" and r.get("integrator") == integ
@@ -209,14 +257,15 @@ def main() -> None:
                   f"N={ti_rows[0]['N']}: {scale[integ]:.2f}x")
     meta = {"command": " ".join(sys.argv), "machine": platform.platform(),
             "cpus": os.cpu_count(), "threads": a.threads, "precision": a.precision,
-            "date": time.strftime("%Y-%m-%d %H:%M"), "scaling_160k_over_10k": scale}
+            "date": time.strftime("%Y-%m-%d %H:%M"), "rounds": a.rounds,
+            "scaling_160k_over_10k": scale}
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
-    lines = ["| code | mode | N | M particle-steps/s | ms/step | list entries | dt | "
-             "tisph kdk/this per step | tisph verlet/this per step | "
+    lines = ["| code | mode | N | M particle-steps/s | ms/step | rounds spread | list entries | "
+             "dt | tisph kdk/this per step | tisph verlet/this per step | "
              "tisph kdk/this per sim time | tisph verlet/this per sim time |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def fmt(v, spec):
         return format(v, spec) if isinstance(v, (int, float)) else ""
@@ -227,6 +276,7 @@ def main() -> None:
         lines.append(f"| {r['code']} | {r['mode']} | "
                      f"{r['N']} | {r['psteps_per_s'] / 1e6:.2f} | "
                      f"{r.get('s_per_step', r['wall_s'] / r['steps']) * 1e3:.2f} | "
+                     f"{fmt(r.get('round_spread'), '.2f')} | "
                      f"{fmt(r.get('mean_neighbours'), '.0f') or '28 (in support)'} | "
                      f"{fmt(r.get('dt'), '.3g')} | "
                      f"{fmt(r.get('ratio_kdk_over_pysph'), '.1f')} | "
