@@ -339,13 +339,18 @@ class NeighbourSearch:
         cnt = 0
         xi = self.state.x[i]
         ci = self.cell_of(xi)
-        for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * (self.dim - 1))))):
+        # one runtime loop over the runs (not unrolled: the 3D kernel compiles 9× smaller)
+        parts = ti.static(2 if self.periodic[0] else 1)
+        for q in range(parts * 3 ** (self.dim - 1)):
+            part = q % parts
+            o = q // parts
             shift = ti.Vector.zero(float, self.dim)
-            row = 0  # the linear index of (0, ci[1] + off[0], ...)
+            row = 0  # the linear index of the run's row: (0, ci[1] + off[1], ...)
             stride = self.ncell[0]
             inside = True
             for a in ti.static(range(1, self.dim)):
-                c = ci[a] + off[a - 1]
+                c = ci[a] + o % 3 - 1
+                o //= 3
                 if ti.static(self.periodic[a]):
                     if c < 0:
                         c += self.ncell[a]
@@ -359,45 +364,44 @@ class NeighbourSearch:
                 row += c * stride
                 stride *= self.ncell[a]
             if inside:
-                for part in ti.static(range(2 if self.periodic[0] else 1)):
-                    a0 = ti.max(ci[0] - 1, 0)
-                    a1 = ti.min(ci[0] + 1, self.ncell[0] - 1)
-                    sh = shift
-                    if ti.static(part == 1):  # the cell across the periodic axis-0 edge
-                        a1 = -1
-                        if ci[0] == 0:
-                            a0 = self.ncell[0] - 1
-                            a1 = a0
-                            sh[0] = -self.length[0]
-                        if ci[0] == self.ncell[0] - 1:
-                            a0 = 0
-                            a1 = 0
-                            sh[0] = self.length[0]
-                    if a1 >= a0:
-                        s0 = self.cell_start[row + a0]
-                        s1 = self.cell_start[row + a1] + self.cell_count[row + a1]
-                        xs = xi - sh
-                        base = s0
-                        while base < s1:
-                            mask = ti.u32(0)
-                            for t in range(chunk):
-                                s = ti.min(base + t, n - 1)
-                                j = s
-                                if ti.static(not self.reorder):
-                                    j = self.order[s]
-                                d = xs - self.state.x[j]
-                                near = (base + t < s1) & (j != i) & (d.dot(d) < r2)
-                                mask |= ti.select(near, ti.u32(1) << ti.u32(t), ti.u32(0))
-                            while mask != 0:
-                                low = mask & (~mask + ti.u32(1))
-                                b = ti.cast(chunk - 1 - ti.math.clz(low), ti.i32)
-                                j = base + b
-                                if ti.static(not self.reorder):
-                                    j = self.order[base + b]
-                                self.nbr[i, ti.min(cnt, self.max_neighbours)] = j
-                                cnt += 1
-                                mask ^= low
-                            base += chunk
+                a0 = ti.max(ci[0] - 1, 0)
+                a1 = ti.min(ci[0] + 1, self.ncell[0] - 1)
+                sh = shift
+                if part == 1:  # the cell across the periodic axis-0 edge
+                    a1 = -1
+                    if ci[0] == 0:
+                        a0 = self.ncell[0] - 1
+                        a1 = a0
+                        sh[0] = -self.length[0]
+                    if ci[0] == self.ncell[0] - 1:
+                        a0 = 0
+                        a1 = 0
+                        sh[0] = self.length[0]
+                if a1 >= a0:
+                    s0 = self.cell_start[row + a0]
+                    s1 = self.cell_start[row + a1] + self.cell_count[row + a1]
+                    xs = xi - sh
+                    base = s0
+                    while base < s1:
+                        mask = ti.u32(0)
+                        for t in range(chunk):
+                            s = ti.min(base + t, n - 1)
+                            j = s
+                            if ti.static(not self.reorder):
+                                j = self.order[s]
+                            d = xs - self.state.x[j]
+                            near = (base + t < s1) & (j != i) & (d.dot(d) < r2)
+                            mask |= ti.select(near, ti.u32(1) << ti.u32(t), ti.u32(0))
+                        while mask != 0:
+                            low = mask & (~mask + ti.u32(1))
+                            b = ti.cast(chunk - 1 - ti.math.clz(low), ti.i32)
+                            j = base + b
+                            if ti.static(not self.reorder):
+                                j = self.order[base + b]
+                            self.nbr[i, ti.min(cnt, self.max_neighbours)] = j
+                            cnt += 1
+                            mask ^= low
+                        base += chunk
         return cnt
 
     @ti.kernel
