@@ -97,6 +97,24 @@ def test_particle_off_the_periodic_box_is_refused():
         make(x, 2, [0.0, 0.0], [1.0, 1.0], [True, False], 0.1)
 
 
+def test_list_of_another_row_width_is_rebuilt_not_loaded():
+    """A checkpointed list whose rows have another width (another padding, or an older
+    tisph) is not loaded; the search asks for a rebuild, which restores the exact list."""
+    rng = np.random.default_rng(4)
+    x = rng.uniform(0, 1, (400, 2))
+    st, ns = make(x, 2, [0.0, 0.0], [1.0, 1.0], [True, True], 0.1, pad=8)
+    want = listed_pairs(ns)
+    d = ns.state_dict()
+    d["nbr"] = d["nbr"][:, :-3]  # as an unpadded list of an older version
+    ns.nbr.fill(0)
+    ns.load_state_dict(d)
+    assert ns.force_rebuild
+    assert ns.update()
+    assert listed_pairs(ns) == want
+    ns.load_state_dict(ns.state_dict())  # the same width: loaded as it is
+    assert not ns.force_rebuild and listed_pairs(ns) == want
+
+
 def test_spare_particles_are_excluded():
     rng = np.random.default_rng(3)
     x = rng.uniform(0, 1, (400, 2))

@@ -200,7 +200,9 @@ class NeighbourSearch:
                 x = self.state.x[i]
                 for a in ti.static(range(self.dim)):
                     if ti.static(self.periodic[a]):
-                        slack = 0.5 * self.cell[a]
+                        # round-off of ``wrap`` only: a particle further out would sit in
+                        # an edge cell whose runs miss its neighbours across the edge
+                        slack = 1e-3 * self.cell[a]
                         if x[a] < self.lo[a] - slack or x[a] > self.hi[a] + slack:
                             self.outside[None] = i + 1
                 c = self.linear(self.cell_of(x))
@@ -472,11 +474,17 @@ class NeighbourSearch:
                 "particle_cell": self.particle_cell.to_numpy(), "builds": self.builds}
 
     def load_state_dict(self, d: dict) -> None:
+        """Load a saved list. A list saved with another row width (another ``pad`` or
+        ``max_neighbours``, or an older tisph) is not loaded: the next step rebuilds it,
+        which is correct but sums in another order than the run that saved it."""
+        self.builds = int(d["builds"])
+        if tuple(d["nbr"].shape) != tuple(self.nbr.shape):
+            self.force_rebuild = True
+            return
         for k in ("nbr", "nbr_count", "x_ref", "order", "cell_start", "cell_count",
                   "particle_cell"):
             f = getattr(self, k)
             f.from_numpy(d[k].astype(f.to_numpy().dtype))
-        self.builds = int(d["builds"])
         self.force_rebuild = False
 
     def describe(self) -> dict:
