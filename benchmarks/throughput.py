@@ -125,13 +125,6 @@ class TisphCase:
                 "per_pass_s": self.per_pass, "list_builds": model.nbrs.builds}
 
 
-def run_tisph(nx: int, steps: int, params: dict) -> dict:
-    """One configuration timed in one round (what other benchmarks call)."""
-    case = TisphCase(nx, steps, params)
-    case.time_round()
-    return case.result()
-
-
 def run_pysph(nx: int, mode: str) -> dict | None:
     if not PEER_PY.exists():
         return None
