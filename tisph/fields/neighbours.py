@@ -386,14 +386,10 @@ class NeighbourSearch:
                     base = s0
                     while base < s1:
                         mask = ti.u32(0)
-                        for t in range(chunk):
-                            s = ti.min(base + t, n - 1)
-                            j = s
-                            if ti.static(not self.reorder):
-                                j = self.order[s]
-                            d = xs - self.state.x[j]
-                            near = (base + t < s1) & (j != i) & (d.dot(d) < r2)
-                            mask |= ti.select(near, ti.u32(1) << ti.u32(t), ti.u32(0))
+                        if base + chunk <= n:
+                            mask = self._near_mask(i, xs, base, s1, r2, False)
+                        else:  # the last chunk of the array: reads clamped to it
+                            mask = self._near_mask(i, xs, base, s1, r2, True)
                         while mask != 0:
                             low = mask & (~mask + ti.u32(1))
                             b = ti.cast(chunk - 1 - ti.math.clz(low), ti.i32)
@@ -405,6 +401,26 @@ class NeighbourSearch:
                             mask ^= low
                         base += chunk
         return cnt
+
+    @ti.func
+    def _near_mask(self, i, xs, base, s1, r2, clamp: ti.template()):
+        """Bit t set when candidate slot base + t (< s1) is a neighbour of particle i at
+        xs (its position less the run's periodic shift). Unclamped, the slots are read
+        straight from memory (contiguous vector loads when reordered, 0.65–0.78× the time
+        of the clamped gathers, ``benchmarks/results/sweep_experiments.md`` §10); the caller
+        clamps only the chunk that would run past the last particle."""
+        mask = ti.u32(0)
+        for t in range(ti.static(CHUNK)):
+            s = base + t
+            if ti.static(clamp):
+                s = ti.min(s, self.state.n - 1)
+            j = s
+            if ti.static(not self.reorder):
+                j = self.order[s]
+            d = xs - self.state.x[j]
+            near = (base + t < s1) & (j != i) & (d.dot(d) < r2)
+            mask |= ti.select(near, ti.u32(1) << ti.u32(t), ti.u32(0))
+        return mask
 
     @ti.kernel
     def _max_displacement(self) -> float:
