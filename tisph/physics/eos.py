@@ -27,6 +27,9 @@ class TaitEOS(Effect):
         self.c0 = float(c0)
         self.gamma = float(gamma)
         self.b = self.c0 ** 2 * self.rho0 / self.gamma  # P0 of eq. 4
+        # γ = 7 (or any whole γ) as repeated multiplication: a float exponent is a call to
+        # pow, which no neighbour sweep can afford and no update needs
+        self.integer_gamma = float(self.gamma).is_integer() and 1 <= self.gamma <= 16
         self.p_background = float(p_background)
 
     def setup(self, model) -> None:
@@ -34,7 +37,13 @@ class TaitEOS(Effect):
 
     @ti.func
     def pressure(self, rho):
-        return self.b * ((rho / self.rho0) ** self.gamma - 1.0) + self.p_background
+        ratio = rho / self.rho0
+        power = 0.0
+        if ti.static(self.integer_gamma):
+            power = ratio ** ti.static(int(self.gamma))
+        else:
+            power = ratio ** self.gamma
+        return self.b * (power - 1.0) + self.p_background
 
     @ti.func
     def density(self, p):
