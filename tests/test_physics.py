@@ -7,7 +7,7 @@ import pytest
 import taichi as ti
 
 from tisph.cases.base import lattice
-from tisph.fields.state import FLUID, WALL
+from tisph.fields.state import FLUID, SPARE, WALL
 from tisph.model import Domain, Model, ModelSpec
 from tisph.physics.continuity import ContinuityEquation
 from tisph.physics.density_diffusion import DensityDiffusion
@@ -383,3 +383,76 @@ def test_three_dimensional_step_conserves_momentum(integrator):
     p1 = (mass[:, None] * m.state.v.to_numpy()).sum(0)
     assert np.max(np.abs(p1 - p0)) < 2e-5 * scale
     assert np.max(np.abs(m.state.rho.to_numpy() - 1.0)) < 0.03
+
+
+def _box_spec(rng, n=24, uniform_mass=True, masses=None):
+    dx = 1.0 / n
+    x = (lattice([0, 0], [1, 1], dx) + rng.uniform(-0.2, 0.2, (n * n, 2)) * dx) % 1.0
+    N = len(x)
+    parts = {"x": x, "v": rng.normal(0, 0.3, (N, 2)),
+             "rho": 1.0 + 0.005 * rng.standard_normal(N),
+             "m": np.full(N, dx * dx) if masses is None else masses(N, dx),
+             "kind": np.full(N, FLUID, dtype=np.int32), "p": np.zeros(N)}
+    eff = [ContinuityEquation(), DensityDiffusion(0.1), PressureGradient(),
+           ClearyViscosity(0.01)]
+    return ModelSpec(dim=2, dx=dx, h=1.3 * dx, domain=Domain([0, 0], [1, 1], [True, True]),
+                     particles=parts, eos=TaitEOS(1.0, 10.0), effects=eff,
+                     uniform_mass=uniform_mass)
+
+
+@pytest.mark.parametrize("integrator", ["kdk", "verlet"])
+def test_uniform_mass_constant_gives_the_rates_of_the_mass_field(integrator):
+    """With every particle of one mass the pair terms take m_j as a compile-time constant
+    (``ParticleState.mass``): dρ/dt and dv/dt equal those read from the mass field, up to
+    f32 round-off (1e-5 of the largest rate)."""
+    models = []
+    for uniform in (True, False):
+        spec = _box_spec(np.random.default_rng(5), uniform_mass=uniform)
+        spec.integrator = integrator
+        m = Model(spec)
+        m.prime()
+        models.append(m)
+    a, b = models
+    assert a.state.uniform_mass == pytest.approx(1.0 / 24 ** 2, rel=1e-6)
+    assert b.state.uniform_mass is None
+    assert a.describe()["uniform_mass"] == a.state.uniform_mass
+    for name in ("drho", "acc"):
+        ra, rb = getattr(a.state, name).to_numpy(), getattr(b.state, name).to_numpy()
+        assert np.max(np.abs(ra - rb)) < 1e-5 * np.max(np.abs(rb))
+        assert np.max(np.abs(rb)) > 1.0  # the rates are not trivially zero
+
+
+def test_uniform_mass_only_when_every_live_particle_has_it():
+    """Masses that differ keep the field; a spare particle's mass does not count (it takes
+    a live particle's mass when an open boundary recycles it); loading masses other than
+    the compiled constant is refused."""
+    rng = np.random.default_rng(2)
+
+    def varied(N, dx):
+        return dx * dx * (1.0 + 0.01 * rng.standard_normal(N))
+
+    m = Model(_box_spec(rng, masses=varied))
+    assert m.state.uniform_mass is None
+    spec = _box_spec(rng)
+    spec.particles["kind"][:7] = SPARE
+    spec.particles["m"][:7] = 0.0
+    m = Model(spec)
+    assert m.state.uniform_mass == pytest.approx(1.0 / 24 ** 2, rel=1e-6)
+    bad = m.state.to_numpy(["m", "kind"])
+    bad["m"][10] *= 2.0
+    with pytest.raises(ValueError, match="uniform mass"):
+        m.state.from_numpy(bad)
+
+
+@pytest.mark.parametrize("gamma", [7.0, 7.5, 1.0])
+def test_tait_pressure_by_hand(gamma):
+    """Paper eq. 4, P = B[(ρ/ρ0)^γ − 1] with B = c²ρ0/γ, against numpy, for a whole γ
+    (repeated multiplication) and a fractional one (pow): 1e-5 of B."""
+    eos = TaitEOS(1.2, 10.0, gamma)
+    rng = np.random.default_rng(3)
+    m = lattice_model(20, [], rho=lambda x: 1.2 * (1.0 + 0.03 * rng.standard_normal(len(x))),
+                      eos=eos)
+    rho = m.state.rho.to_numpy().astype(float)
+    want = eos.b * ((rho / 1.2) ** gamma - 1.0)
+    assert eos.integer_gamma == float(gamma).is_integer()
+    assert np.max(np.abs(m.state.p.to_numpy() - want)) < 1e-5 * eos.b

@@ -38,7 +38,11 @@ def test_viscosity_moment_on_lattice_is_the_lattice_factor():
     """On the unperturbed start lattice the renormalisation moment λ of every particle is
     the lattice factor of ``lattice_viscosity_factor`` (0.996 at h = 1.6 dx)."""
     scene = TaylorGreen({"resolution": 16, "perturbation": 0.0, "eta2": 1e-6})
-    model = Model(scene.build())
+    spec = scene.build()
+    # every particle's volume m/rho the lattice cell dx^2 (the scene's start has the
+    # uniform mass rho0 dx^2 at the density of the initial pressure, 0.3 % off it here)
+    spec.particles["rho"][:] = spec.eos.rho0
+    model = Model(spec)
     model.prime()
     lam = model.state.viscosity_moment.to_numpy()
     want = lattice_viscosity_factor(model.kernel, model.dx, "morris")

@@ -74,6 +74,9 @@ class ModelSpec:
     list_pad: int | None = None  # list rows padded to a multiple of this (None: 8 on CPU)
     integrator: str = "kdk"  # "kdk" (two sweeps a step) or "verlet" (one; physics/verlet.py)
     euler_interval: int = 40  # verlet: an Euler step every this many steps
+    # m_j as a compile-time constant when every particle carries the same mass (False:
+    # always read the mass field; the sweeps then gather one field more a neighbour)
+    uniform_mass: bool = True
 
 
 class Model:
@@ -127,6 +130,8 @@ class Model:
         for e in self.effects:
             e.allocate(self)
         self.state.from_numpy(spec.particles)
+        if spec.uniform_mass:
+            self.state.set_uniform_mass()
         for e in self.effects:
             e.setup(self)
         self.integrator = (LeapfrogVerlet(self, spec.euler_interval) if self.single_sweep
@@ -174,6 +179,8 @@ class Model:
             "dim": self.dim, "particles": self.state.n, "dx": self.dx, "h": self.h,
             "kernel": self.kernel.name,
             "kinds": {KIND_NAMES[k]: int(c) for k, c in enumerate(kinds) if c},
+            # the mass the pair terms take as a constant (None: they read the mass field)
+            "uniform_mass": self.state.uniform_mass,
             "effects": [e.describe() for e in self.effects],
             "wall": self.wall.name, "turbulence": self.turbulence.name,
             "pipeline": self.pipeline(),

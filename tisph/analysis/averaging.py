@@ -62,7 +62,7 @@ class GridInterpolator:
                         k = s.kind[j]
                         if k == FLUID or k == INLET or k == OUTLET:
                             r = nb.delta(xp, s.x[j]).norm()
-                            w = self.kernel.w(r) * s.m[j] / s.rho[j]
+                            w = self.kernel.w(r) * s.mass(j) / s.rho[j]
                             sw += w
                             su += w * s.v[j]
             self.weight[p] = sw

@@ -130,8 +130,10 @@ class TaylorGreen(Scene):
         parts = particle_arrays(x, np.full(len(x), FLUID), eos.rho0, dx, vel)
         if not summation:
             base = (pres - 0.0) / eos.b + 1.0
+            # the density of the initial pressure (eq. 4 inverted), at the uniform mass
+            # rho0 dx^2 (as PySPH and DualSPHysics start): m_j is then one constant for the
+            # pair terms (``ParticleState.mass``), one gathered field fewer a neighbour
             parts["rho"] = eos.rho0 * base ** (1.0 / eos.gamma)
-            parts["m"] = parts["rho"] * dx ** 2
         nu = 1.0 / p["re"]
         extra = []
         if p["transport_velocity"]:

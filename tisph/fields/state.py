@@ -57,6 +57,29 @@ class ParticleState:
         self.kind = self.add("kind", (), "core", "particle kind (0 fluid, 1 wall, 2 inlet, "
                              "3 outlet, 4 spare)", dtype="int")
         self.pid = self.add("pid", (), "core", "stable particle id", dtype="int")
+        # the mass every particle carries, when all carry the same (``set_uniform_mass``)
+        self.uniform_mass: float | None = None
+        self.mass_is_uniform = False
+
+    def set_uniform_mass(self) -> float | None:
+        """Before any kernel compiles: when every particle that takes part (all but the
+        spare ones) carries the same mass, make :meth:`mass` that constant, so that a pair
+        term reads one field fewer per neighbour (the sweeps are bound by their gathers,
+        ``benchmarks/results/sweep_experiments.md`` §10). Returns the mass, or None."""
+        m = self.m.to_numpy()
+        live = m[self.kind.to_numpy() != SPARE]
+        self.uniform_mass = (float(live[0]) if live.size and np.all(live == live[0])
+                             else None)
+        self.mass_is_uniform = self.uniform_mass is not None
+        return self.uniform_mass
+
+    @ti.func
+    def mass(self, j):
+        """m_j of a pair term: the field, or the run's uniform mass as a constant."""
+        if ti.static(self.mass_is_uniform):
+            return ti.cast(self.uniform_mass, self.dtype)
+        else:
+            return self.m[j]
 
     def _allocate(self, shape: tuple, dtype: str):
         """One value per particle: a scalar, vector or matrix field of the run's float type
@@ -94,6 +117,17 @@ class ParticleState:
             want = np.int32 if self.specs[k].dtype == "int" else (
                 np.float32 if self.dtype == ti.f32 else np.float64)
             f.from_numpy(np.ascontiguousarray(arr, dtype=want))
+        if self.uniform_mass is not None and "m" in data:
+            self._check_uniform_mass()
+
+    def _check_uniform_mass(self) -> None:
+        """Loaded masses must keep the uniform mass the kernels were compiled with."""
+        m = self.m.to_numpy()
+        live = m[self.kind.to_numpy() != SPARE]
+        if live.size and not np.all(live == self.uniform_mass):
+            raise ValueError("the loaded particle masses are not the uniform mass "
+                             f"{self.uniform_mass:g} this run was compiled for: load them "
+                             "into a model built from the same particles")
 
     def describe(self) -> list[dict]:
         return [{"name": s.name, "shape": list(s.shape), "dtype": s.dtype, "owner": s.owner,

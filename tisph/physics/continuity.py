@@ -24,4 +24,4 @@ class ContinuityEquation(Effect):
 
     @ti.func
     def density_rate(self, i, j, xij, r, gw):
-        return self.state.m[j] * (self.state.v[i] - self.state.v[j]).dot(gw)
+        return self.state.mass(j) * (self.state.v[i] - self.state.v[j]).dot(gw)

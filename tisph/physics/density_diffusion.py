@@ -37,7 +37,7 @@ class DensityDiffusion(Effect):
     def density_rate(self, i, j, xij, r, gw):
         s = self.state
         # one division a pair (divisions dominate the cost of a pair term)
-        d = (self.coef * (self.dens[i] - self.dens[j]) * xij.dot(gw) * s.m[j]
+        d = (self.coef * (self.dens[i] - self.dens[j]) * xij.dot(gw) * s.mass(j)
              / ((r * r + self.eta2) * s.rho[j]))
         if ti.static(not self.include_walls):
             if s.kind[j] == WALL:

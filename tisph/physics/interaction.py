@@ -72,7 +72,7 @@ class FusedInteraction:
                         drho += t.density_rate(i, j, xij, r, gw)
                     if ti.static(len(self.gradient_terms) > 0):
                         vj = self.wall.neighbour_velocity(j, s.v)
-                        grad += (s.m[j] / s.rho[j]) * (vj - vi).outer_product(gw)
+                        grad += (s.mass(j) / s.rho[j]) * (vj - vi).outer_product(gw)
                 if ti.static(force):
                     for t in ti.static(self.force_terms):
                         acc += t.acceleration(i, j, xij, r, gw)

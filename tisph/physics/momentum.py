@@ -34,7 +34,7 @@ class PressureGradient(Effect):
     @ti.func
     def acceleration(self, i, j, xij, r, gw):
         s = self.state
-        a = -s.m[j] * (s.p[i] / (s.rho[i] * s.rho[i]) + s.p[j] / (s.rho[j] * s.rho[j])) * gw
+        a = -s.mass(j) * (s.p[i] / (s.rho[i] * s.rho[i]) + s.p[j] / (s.rho[j] * s.rho[j])) * gw
         if ti.static(not self.include_walls):
             if s.kind[j] == WALL:
                 a = ti.Vector.zero(float, s.dim)
@@ -153,7 +153,7 @@ class ClearyViscosity(Effect):
             mu_b = self.dynamic_viscosity(j)
             num = 4.0 * mu_a * mu_b
             den = (mu_a + mu_b + 1e-30) * (s.rho[i] * s.rho[j])
-        a = (s.m[j] * self.xi * num * vij.dot(xij) / (den * (r * r + self.eta2))) * gw
+        a = (s.mass(j) * self.xi * num * vij.dot(xij) / (den * (r * r + self.eta2))) * gw
         if ti.static(self.skip_walls):
             if is_wall:
                 a = ti.Vector.zero(float, s.dim)
@@ -203,7 +203,7 @@ class MorrisViscosity(ClearyViscosity):
         mu_a = self.dynamic_viscosity(i)
         mu_b = self.dynamic_viscosity(j)
         is_wall = s.kind[j] == WALL
-        a = (self.scale * s.m[j] * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
+        a = (self.scale * s.mass(j) * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
              / (r * r + self.eta2)) * (self.vel[i] - self.neighbour_velocity(j))
         if ti.static(self.skip_walls):
             if is_wall:

@@ -56,7 +56,7 @@ class RenormalisedMorrisViscosity(MorrisViscosity):
                     xij = self.nbrs.delta(s.x[i], s.x[j])
                     r = xij.norm()
                     g = xij.dot(self.kernel.grad(xij, r)) / (r * r + self.eta2)
-                    acc += s.m[j] / s.rho[j] * g * r * r
+                    acc += s.mass(j) / s.rho[j] * g * r * r
                 lam = -acc / self.dim
             self.lam[i] = lam
 
@@ -70,7 +70,7 @@ class RenormalisedMorrisViscosity(MorrisViscosity):
         mu_a = self.dynamic_viscosity(i)
         mu_b = self.dynamic_viscosity(j)
         scale = 2.0 / (self.lam[i] + self.lam[j])
-        return (scale * s.m[j] * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
+        return (scale * s.mass(j) * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
                 / (r * r + self.eta2)) * (self.vel[i] - self.neighbour_velocity(j))
 
     def describe(self):

@@ -46,7 +46,7 @@ class ParticleShifting(Effect):
                     xij = self.nbrs.delta(s.x[i], s.x[j])
                     r = xij.norm()
                     ratio = self.kernel.w(r) / self.w_dx
-                    g += (1.0 + 0.2 * ratio ** 4) * self.kernel.grad(xij, r) * s.m[j] / s.rho[j]
+                    g += (1.0 + 0.2 * ratio ** 4) * self.kernel.grad(xij, r) * s.mass(j) / s.rho[j]
                 d = -self.scale * dt * g
             self.shift[i] = d
         for i in range(s.n):

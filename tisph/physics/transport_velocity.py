@@ -87,7 +87,7 @@ class TransportVelocity(Effect):
                     j = self.nbrs.nbr[i, n]
                     xij = self.nbrs.delta(s.x[i], s.x[j])
                     r = xij.norm()
-                    vj = s.m[j] / s.rho[j]
+                    vj = s.mass(j) / s.rho[j]
                     a += (vi * vi + vj * vj) * self.kernel.grad(xij, r)
                 a *= -self.p_background / s.m[i]
                 ti.atomic_max(self.amax[None], a.norm())
@@ -121,7 +121,7 @@ class TransportVelocity(Effect):
     def acceleration(self, i, j, xij, r, gw):
         s = self.state
         vi = s.m[i] / s.rho[i]
-        vj = s.m[j] / s.rho[j]
+        vj = s.mass(j) / s.rho[j]
         # (A . gradW)_k = rho v_k ((v~ - v) . gradW)
         ai = s.rho[i] * s.v[i] * self.dv[i].dot(gw)
         aj = s.rho[j] * s.v[j] * self.dv[j].dot(gw)
@@ -154,7 +154,7 @@ class _AleDensity:
     @ti.func
     def density_rate(self, i, j, xij, r, gw):
         s = self.tv.state
-        return (s.rho[j] - s.rho[i]) * s.m[j] / s.rho[j] * self.tv.dv[i].dot(gw)
+        return (s.rho[j] - s.rho[i]) * s.mass(j) / s.rho[j] * self.tv.dv[i].dot(gw)
 
 
 @ti.data_oriented

@@ -184,7 +184,7 @@ class WallFunction(Effect):
             ut = rel - rel.dot(n) * n
             mag = ut.norm()
             if mag > 1e-12:
-                a = -(self.tau[j] / s.rho[i]) * (self.kernel.w(r) * s.m[j] / s.rho[j]
+                a = -(self.tau[j] / s.rho[i]) * (self.kernel.w(r) * s.mass(j) / s.rho[j]
                                                  / self.ell) * ut / mag
         return a
 
