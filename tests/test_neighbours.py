@@ -24,12 +24,13 @@ def listed_pairs(ns):
     return {(i, int(nb[i, k])) for i in range(len(cnt)) for k in range(cnt[i])}
 
 
-def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True, pad=None, build=None):
+def make(x, dim, lo, hi, periodic, support, kinds=None, reorder=True, pad=None, build=None,
+         criterion="relative"):
     st = ParticleState(len(x), dim)
     st.from_numpy({"x": x, "kind": np.full(len(x), FLUID) if kinds is None else kinds,
                    "pid": np.arange(len(x))})
     ns = NeighbourSearch(st, lo, hi, periodic, support, dx=support / 2.6, reorder=reorder,
-                         max_neighbours=400, pad=pad, build=build)
+                         max_neighbours=400, pad=pad, build=build, criterion=criterion)
     ns.build()
     return st, ns
 
@@ -131,15 +132,70 @@ def test_spare_particles_are_excluded():
 
 
 def test_rebuild_only_when_stale():
+    """Absolute criterion: rebuild when 2 max|d| > skin. Relative: a common translation
+    keeps the list up to ``far_displacement``; independent moves of 0.6 skin do not."""
     rng = np.random.default_rng(4)
     x = rng.uniform(0.2, 0.8, (300, 2))
-    st, ns = make(x, 2, [0, 0], [1, 1], [False, False], 0.1)
+    st, ns = make(x, 2, [0, 0], [1, 1], [False, False], 0.1, criterion="absolute")
     b0 = ns.builds
     xs = st.x.to_numpy()
     st.x.from_numpy((xs + 0.2 * ns.skin).astype(np.float32))  # 0.2 skin < half skin
     assert ns.update() is False and ns.builds == b0
     st.x.from_numpy((xs + 0.6 * ns.skin).astype(np.float32))
     assert ns.update() is True and ns.builds == b0 + 1
+
+    st, ns = make(x, 2, [0, 0], [1, 1], [False, False], 0.1)
+    b0 = ns.builds
+    xs = st.x.to_numpy()
+    shift = np.array([0.6, 0.0]) * ns.far_displacement
+    assert np.linalg.norm(shift) > ns.skin  # far past the absolute criterion
+    st.x.from_numpy((xs + shift).astype(np.float32))
+    assert ns.update() is False and ns.builds == b0
+    assert ns.displaced == pytest.approx(np.linalg.norm(shift), rel=1e-3)
+    st.x.from_numpy((xs + 1.01 * ns.far_displacement * np.array([0.0, 1.0])).astype(np.float32))
+    assert ns.update() is True and ns.builds == b0 + 1
+    xs = st.x.to_numpy()
+    jitter = rng.normal(0.0, 1.0, xs.shape)
+    jitter *= 0.6 * ns.skin / np.linalg.norm(jitter, axis=1)[:, None]
+    st.x.from_numpy((xs + jitter).astype(np.float32))
+    assert ns.update() is True and ns.builds == b0 + 2
+
+
+@pytest.mark.parametrize("periodic", [(True, True), (False, True)])
+def test_relative_criterion_never_misses_a_pair(periodic):
+    """Particles carried by a vortex plus a uniform stream, with a random walk on top: after
+    every update the list holds every pair within the support (brute force), and the
+    relative criterion rebuilds fewer times than the absolute one over the same motion."""
+    rng = np.random.default_rng(9)
+    n = 700
+    x0 = rng.uniform(0.0, 1.0, (n, 2))
+    support = 0.08
+    builds = {}
+    for criterion in ("relative", "absolute"):
+        st, ns = make(x0.copy(), 2, [0, 0], [1, 1], list(periodic), support,
+                      criterion=criterion)
+        walk = np.random.default_rng(3)
+        x = st.x.to_numpy().astype(float)
+        pid = st.pid.to_numpy()
+        b0 = ns.builds
+        for _ in range(60):
+            # the stream along y, which is periodic in both cases; the vortex is periodic
+            v = np.stack([np.sin(2 * np.pi * x[:, 0]) * np.cos(2 * np.pi * x[:, 1]),
+                          -np.cos(2 * np.pi * x[:, 0]) * np.sin(2 * np.pi * x[:, 1]) + 0.5],
+                         axis=1)
+            x = x + 0.002 * v + walk.normal(0.0, 2e-4, x.shape)
+            x[:, 1] %= 1.0
+            x[:, 0] = x[:, 0] % 1.0 if periodic[0] else np.clip(x[:, 0], 0.0, 1.0)
+            # keep each particle's own index (the state may have been reordered)
+            st.x.from_numpy(x.astype(np.float32))
+            ns.update()
+            x = st.x.to_numpy().astype(float)
+            r = brute_pairs(x, support, np.ones(2), periodic)
+            need = {(i, j) for i, j in zip(*np.nonzero(r < support * (1 - 1e-5)))}
+            assert need <= listed_pairs(ns)
+        assert sorted(st.pid.to_numpy()) == sorted(pid)
+        builds[criterion] = ns.builds - b0
+    assert builds["relative"] < builds["absolute"]
 
 
 def test_short_periodic_axis_refused():
@@ -213,3 +269,45 @@ def test_parallel_binning_equals_serial(dim, periodic):
     for k in ("cell_start", "cell_count", "order", "nbr_count"):
         np.testing.assert_array_equal(p[k], s[k], err_msg=k)
     assert p["lists"] == s["lists"]
+
+
+def test_the_step_keeps_every_pair_within_the_support():
+    """A whole step (Taylor–Green carried by a uniform stream, 1,024 particles): after every
+    step the list holds every pair within the support (brute force), under the relative
+    criterion with the slack the one-sweep leapfrog tracks (which skips most of the
+    per-step tests); it rebuilds fewer times than the absolute criterion over the same
+    steps. (Without the tracked slack, ``test_relative_criterion_never_misses_a_pair``.)"""
+    from tisph.cases.taylor_green import TaylorGreen
+    from tisph.model import Model
+
+    params = {"resolution": 32, "shifting": False, "viscosity_renormalise": False,
+              "volume_constraint": False, "h_ratio": 1.5, "integrator": "verlet"}
+    builds, tests = {}, {}
+    for criterion in ("relative", "absolute"):
+        spec = TaylorGreen(params).build()
+        spec.particles["v"] = spec.particles["v"] + np.array([0.8, 0.3])  # Galilean boost
+        spec.list_criterion = criterion
+        model = Model(spec)
+        model.prime()
+        nb = model.nbrs
+        calls = [0]
+        run_test = nb._relative_stale
+
+        def counted(run_test=run_test, calls=calls):
+            calls[0] += 1
+            return run_test()
+
+        nb._relative_stale = counted
+        b0 = nb.builds
+        support = model.kernel.support
+        for _ in range(120):
+            model.step(model.dt)
+            model.next_dt()
+            x = model.state.x.to_numpy().astype(float)
+            r = brute_pairs(x, support, np.ones(2), [True, True])
+            need = {(i, j) for i, j in zip(*np.nonzero(r < support * (1 - 1e-5)))}
+            assert need <= listed_pairs(nb)
+        builds[criterion], tests[criterion] = nb.builds - b0, calls[0]
+    assert tests["absolute"] == 0
+    assert builds["relative"] < builds["absolute"]
+    assert tests["relative"] < 0.6 * 120  # measured 0.45 (67 of 150 steps)

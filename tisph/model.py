@@ -72,6 +72,9 @@ class ModelSpec:
     reorder: bool = True
     skin: float = 0.15
     list_pad: int | None = None  # list rows padded to a multiple of this (None: 8 on CPU)
+    # when the list is stale: "relative" (displacements of neighbouring cells against each
+    # other, fields/neighbours.py) or "absolute" (2 max|displacement| > skin)
+    list_criterion: str = "relative"
     integrator: str = "kdk"  # "kdk" (two sweeps a step) or "verlet" (one; physics/verlet.py)
     euler_interval: int = 40  # verlet: an Euler step every this many steps
     # m_j as a compile-time constant when every particle carries the same mass (False:
@@ -97,7 +100,7 @@ class Model:
         d = spec.domain
         self.nbrs = NeighbourSearch(self.state, d.lo, d.hi, d.periodic, self.kernel.support,
                                     spec.dx, skin=spec.skin, reorder=spec.reorder,
-                                    pad=spec.list_pad)
+                                    pad=spec.list_pad, criterion=spec.list_criterion)
         if spec.integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator {spec.integrator!r}: "
                              f"{', '.join(INTEGRATORS)}")

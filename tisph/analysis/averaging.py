@@ -5,9 +5,10 @@ points) by SPH interpolation with Shepard normalisation,
 
     u(x) = Σ_b V_b u_b W(x − x_b, h) / Σ_b V_b W(x − x_b, h),   V_b = m_b/ρ_b,
 
-using the engine's cell grid (cells are one list radius wide, so the 3^d cells around a node
-hold every particle within the kernel support even though particles have moved up to half a
-skin since binning). A node with Σ V W below ``min_weight`` is not fluid at that sample.
+using the engine's cell grid of the last list build: the (2k+1)^d cells around a node, with
+k = ``NeighbourSearch.cell_reach`` (1, or 2 once particles have moved more than a skin since
+binning), hold every particle within the kernel support. A node with Σ V W below
+``min_weight`` is not fluid at that sample.
 
 Sums of u, v, uu, vv, uv and the sample count are kept per *batch* (a fixed span of sim
 time), so the averaging start can be chosen after the run by a steadiness check, and batch
@@ -37,18 +38,29 @@ class GridInterpolator:
         self.min_weight = float(min_weight)
 
     @ti.kernel
-    def _interpolate(self):
+    def _interpolate(self, reach: ti.i32):
         s = self.state
         nb = self.nbrs
+        # cells a side per axis; a periodic axis of fewer cells is covered once, not twice
+        span = ti.Vector.zero(ti.i32, self.dim)
+        total = 1
+        for a in ti.static(range(self.dim)):
+            span[a] = 2 * reach + 1
+            if ti.static(nb.periodic[a]):
+                span[a] = ti.min(span[a], nb.ncell[a])
+            total *= span[a]
         for p in range(self.npts):
             xp = self.points[p]
             cp = nb.cell_of(xp)
             sw = 0.0
             su = ti.Vector.zero(float, s.dim)
-            for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
-                cj = cp + off
+            for q in range(total):
+                cj = cp
+                o = q
                 inside = True
                 for a in ti.static(range(self.dim)):
+                    cj[a] += o % span[a] - reach
+                    o //= span[a]
                     if ti.static(nb.periodic[a]):
                         cj[a] = (cj[a] + nb.ncell[a]) % nb.ncell[a]
                     else:
@@ -57,8 +69,8 @@ class GridInterpolator:
                 if inside:
                     lin = nb.linear(cj)
                     s0 = nb.cell_start[lin]
-                    for q in range(s0, s0 + nb.cell_count[lin]):
-                        j = nb.order[q]
+                    for slot in range(s0, s0 + nb.cell_count[lin]):
+                        j = nb.order[slot]
                         k = s.kind[j]
                         if k == FLUID or k == INLET or k == OUTLET:
                             r = nb.delta(xp, s.x[j]).norm()
@@ -73,7 +85,7 @@ class GridInterpolator:
 
     def sample(self) -> tuple[np.ndarray, np.ndarray]:
         """(velocities (npts, dim), valid mask)."""
-        self._interpolate()
+        self._interpolate(self.nbrs.cell_reach(self.kernel.support))
         w = self.weight.to_numpy()
         return self.values.to_numpy().astype(np.float64), w >= self.min_weight
 

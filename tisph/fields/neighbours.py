@@ -10,10 +10,18 @@ order is reproducible and a resumed run is exact):
   scatter, then an insertion sort inside each cell, which restores the serial order.
 
 Cell size = the list radius = kernel support × (1 + skin), so
-that the 3^d neighbouring cells hold every candidate. The list is rebuilt only when the largest
-displacement since the last build exceeds half the skin (or a pass asks for it, e.g. after
-particles were recycled at an open boundary). At every rebuild the particle state is
-reordered by cell (``reorder=True``), which keeps neighbours close in memory.
+that the 3^d neighbouring cells hold every candidate. The list is rebuilt only when it may
+miss a pair within the support (or a pass asks for it). ``criterion="absolute"``: when the
+largest displacement since the last build exceeds half the skin. ``criterion="relative"``
+(the default): past that, only when the displacements of particles in cells at most 2 apart
+may differ by more than the skin (bounded by per-cell boxes of the displacements,
+``_relative_stale``), or a particle moved farther than ``far_displacement``. Neighbours
+that move together (a mean stream, an eddy wider than a few cells) keep their list: at
+160k particles the Taylor–Green list lasts about 60 steps instead of 7. A mover that tracks
+its per-step displacement (the one-sweep leapfrog) lets the test run only when the slack
+it left is spent. A recycled particle (open boundaries) has moved far: it forces a rebuild.
+At every rebuild the particle state is reordered by cell (``reorder=True``), which keeps
+neighbours close in memory.
 
 The list build (``build``): on the CPU ``"runs"``, which walks the 3^d cells as 3^(d−1) runs
 of 3 cells contiguous in memory along axis 0, shifts by the periodic image once per run
@@ -56,16 +64,21 @@ def _on_cpu() -> bool:
 
 @ti.data_oriented
 class NeighbourSearch:
+    chunk = CHUNK  # candidates a bit mask of the CPU build takes (at most 32: a u32)
+
     def __init__(self, state: ParticleState, lo, hi, periodic, support: float, dx: float,
                  skin: float = 0.15, reorder: bool = True, max_neighbours: int | None = None,
                  binning: str | None = None, pad: int | None = None,
-                 build: str | None = None):
+                 build: str | None = None, criterion: str = "relative"):
         dim = state.dim
         if build is None:
             build = "runs" if _on_cpu() else "cells"
         if build not in ("runs", "cells"):
             raise ValueError("build must be 'runs' or 'cells'")
         self.list_build = build
+        if criterion not in ("relative", "absolute"):
+            raise ValueError("criterion must be 'relative' or 'absolute'")
+        self.criterion = criterion
         if pad is None:
             pad = 8 if _on_cpu() else 1
         if pad < 1:
@@ -127,6 +140,18 @@ class NeighbourSearch:
         self.overflow = ti.field(ti.i32, shape=())
         self.outside = ti.field(ti.i32, shape=())  # 1 + a particle off the periodic box
         self.max_disp = ti.field(state.dtype, shape=())
+        # the staleness test of ``criterion="relative"``: per cell of the last build, the
+        # box of its particles' displacements since; the largest |displacement|
+        self.disp_lo = ti.Vector.field(dim, state.dtype, shape=self.total_cells)
+        self.disp_hi = ti.Vector.field(dim, state.dtype, shape=self.total_cells)
+        self.rel_bound = ti.field(state.dtype, shape=())
+        # a tracking mover's largest displacement of its last step (``update(tracked)``)
+        self.step_disp = ti.field(state.dtype, shape=())
+        self.slack = None  # skin − the relative bound, less what the steps since used up
+        # pairs in cells three or more apart were 2 cells apart at the build: they cannot
+        # come within the support while every particle moved less than half of what is left
+        self.far_displacement = 0.5 * (2.0 * min(self.cell) - self.support)
+        self.displaced = 0.0  # the largest displacement since binning, at the last update
         self.builds = 0
         self.force_rebuild = True
 
@@ -336,7 +361,7 @@ class NeighbourSearch:
         tested ``CHUNK`` candidates at a time into a bit mask, a loop of fixed length that
         LLVM vectorizes; the set bits, lowest first, are then appended. Returns the count."""
         r2 = self.radius * self.radius
-        chunk = ti.static(CHUNK)
+        chunk = ti.static(self.chunk)
         n = self.state.n
         cnt = 0
         xi = self.state.x[i]
@@ -392,7 +417,7 @@ class NeighbourSearch:
                             mask = self._near_mask(i, xs, base, s1, r2, True)
                         while mask != 0:
                             low = mask & (~mask + ti.u32(1))
-                            b = ti.cast(chunk - 1 - ti.math.clz(low), ti.i32)
+                            b = ti.cast(31 - ti.math.clz(low), ti.i32)  # the bit of the u32 mask
                             j = base + b
                             if ti.static(not self.reorder):
                                 j = self.order[base + b]
@@ -410,7 +435,7 @@ class NeighbourSearch:
         of the clamped gathers, ``benchmarks/results/sweep_experiments.md`` §10); the caller
         clamps only the chunk that would run past the last particle."""
         mask = ti.u32(0)
-        for t in range(ti.static(CHUNK)):
+        for t in range(ti.static(self.chunk)):
             s = base + t
             if ti.static(clamp):
                 s = ti.min(s, self.state.n - 1)
@@ -455,6 +480,8 @@ class NeighbourSearch:
         self._build_list()
         self.builds += 1
         self.force_rebuild = False
+        self.displaced = 0.0
+        self.slack = None
         over = int(self.overflow[None])
         if over:
             from ..errors import InstabilityError
@@ -466,6 +493,96 @@ class NeighbourSearch:
                 {"check": "neighbour_overflow", "count": over})
 
     @ti.func
+    def unlinear(self, c):
+        """The cell of linear index c (inverse of ``linear``)."""
+        v = ti.Vector.zero(ti.i32, self.dim)
+        r = c
+        for a in ti.static(range(self.dim)):
+            v[a] = r % self.ncell[a]
+            r //= self.ncell[a]
+        return v
+
+    @ti.kernel
+    def _relative_stale(self) -> ti.i32:
+        """Whether the list may miss a pair now within the support, judged by relative
+        displacements (``criterion="relative"``); 1 if so.
+
+        Particles keep the cells of the last build (``cell_start``, ``cell_count``). With
+        d the displacement since the build and B_c the box of the d of cell c's particles,
+        a pair (a, b) in cells c, c' has |d_a − d_b| ≤ |max(hi_c − lo_c', hi_c' − lo_c)|.
+        A pair within the support now but not in the list (farther than the list radius at
+        the build) has |d_a − d_b| > skin. So the list holds every pair within the support
+        if that bound is ≤ skin for every two non-empty cells at most 2 cells apart (pairs
+        farther apart were at least 2 cells, 2 list radii, apart) and every particle moved
+        less than ``far_displacement``. A flow that carries neighbours along together
+        (a mean stream, a smooth eddy) then keeps its list for many more steps than the
+        absolute test 2 max|d| ≤ skin allows, which it never rebuilds more often than.
+        A particle spare at the build that takes part now makes the list stale too."""
+        s = self.state
+        md = 0.0
+        for c in range(self.total_cells):
+            lo = ti.Vector([1e30] * self.dim, dt=float)  # an empty cell: an empty box
+            hi = -lo
+            cmd = 0.0
+            a = self.cell_start[c]
+            for k in range(a, a + self.cell_count[c]):
+                i = k
+                if ti.static(not self.reorder):
+                    i = self.order[k]
+                d = self.delta(s.x[i], self.x_ref[i])
+                lo = ti.min(lo, d)
+                hi = ti.max(hi, d)
+                cmd = ti.max(cmd, d.dot(d))
+            self.disp_lo[c] = lo
+            self.disp_hi[c] = hi
+            ti.atomic_max(md, cmd)
+        stale = 0
+        a = self.cell_start[self.total_cells]
+        for k in range(a, a + self.cell_count[self.total_cells]):
+            i = k
+            if ti.static(not self.reorder):
+                i = self.order[k]
+            if s.kind[i] != SPARE:
+                ti.atomic_max(stale, 1)
+        bound = 0.0
+        half = ti.static((5 ** self.dim) // 2)  # the offset 0; the rest pair up as ±o
+        for c in range(self.total_cells):
+            cc = self.unlinear(c)
+            lo = self.disp_lo[c]
+            hi = self.disp_hi[c]
+            worst = 0.0
+            for q in range(half, 5 ** self.dim):
+                cj = cc
+                inside = True
+                o = q
+                for ax in ti.static(range(self.dim)):
+                    cj[ax] += o % 5 - 2
+                    o //= 5
+                    if ti.static(self.periodic[ax]):
+                        if cj[ax] < 0:
+                            cj[ax] += self.ncell[ax]
+                        if cj[ax] >= self.ncell[ax]:
+                            cj[ax] -= self.ncell[ax]
+                    else:
+                        if cj[ax] < 0 or cj[ax] >= self.ncell[ax]:
+                            inside = False
+                if inside:
+                    lin = self.linear(cj)
+                    # at most the largest |d_a − d_b| of the two cells; < 0 (→ 0) when
+                    # either is empty, ≥ 0 otherwise (the two widths sum to ≥ 0)
+                    gap = ti.max(ti.max(hi - self.disp_lo[lin], self.disp_hi[lin] - lo), 0.0)
+                    worst = ti.max(worst, gap.dot(gap))
+            ti.atomic_max(bound, worst)
+        md = ti.sqrt(md)
+        bound = ti.sqrt(bound)
+        self.rel_bound[None] = bound
+        if bound > self.skin:
+            stale = 1
+        if md > self.far_displacement:
+            stale = 1
+        return stale
+
+    @ti.func
     def displacement(self, i, x):
         """|x − x_ref| of particle i, for a mover that tracks the largest displacement itself
         and stores it in ``max_disp``; see ``update(tracked=True)``."""
@@ -474,12 +591,38 @@ class NeighbourSearch:
     def update(self, tracked: bool = False) -> bool:
         """Rebuild when stale; returns True when it rebuilt. With ``tracked`` the largest
         displacement is the one the integrator folded into ``max_disp`` while moving the
-        particles (valid only when nothing else moved them), which saves a kernel."""
+        particles (valid only when nothing else moved them), which saves a kernel.
+
+        While 2 max|d| ≤ skin the list is fresh under either criterion and nothing more
+        runs; past that, ``criterion="relative"`` runs the cell test of
+        ``_relative_stale`` (0.3 ms at 160k particles) before it rebuilds."""
         disp = float(self.max_disp[None]) if tracked else self._max_displacement()
-        if self.force_rebuild or 2.0 * disp > self.skin:
+        stale = self.force_rebuild or 2.0 * disp > self.skin
+        if stale and not self.force_rebuild and self.criterion == "relative":
+            stale = self._relative_stale_since(tracked, disp)
+        if stale:
             self.build()
             return True
+        self.displaced = disp
         return False
+
+    def _relative_stale_since(self, tracked: bool, disp: float) -> bool:
+        """The relative test, run only when the slack it left has been used up: a step
+        that moves every particle by at most δ (``step_disp``, tracked) grows any
+        |d_a − d_b| by at most 2δ, so a test that found the bound ``skin − slack`` holds
+        until the steps since have spent the slack."""
+        if tracked and self.slack is not None and disp <= self.far_displacement:
+            self.slack -= 2.0 * float(self.step_disp[None])
+            if self.slack >= 0.0:
+                return False
+        stale = bool(self._relative_stale())
+        self.slack = (self.skin - float(self.rel_bound[None])) if tracked else None
+        return stale
+
+    def cell_reach(self, radius: float) -> int:
+        """How many cells on each side of a point's cell hold every particle within
+        ``radius`` of it, the particles having moved up to ``displaced`` since binning."""
+        return max(1, int(math.ceil((radius + self.displaced) / min(self.cell))))
 
     def state_dict(self) -> dict:
         """The list as it is, so that a resumed run sums in the same order."""
@@ -502,9 +645,11 @@ class NeighbourSearch:
             f = getattr(self, k)
             f.from_numpy(d[k].astype(f.to_numpy().dtype))
         self.force_rebuild = False
+        self.displaced = self.far_displacement  # not saved: the most the criteria allow
+        self.slack = None
 
     def describe(self) -> dict:
         return {"cells": self.ncell, "cell_size": self.cell, "list_radius": self.radius,
                 "skin": self.skin, "max_neighbours": self.max_neighbours,
                 "periodic": self.periodic, "reorder": self.reorder, "binning": self.binning,
-                "pad": self.pad, "list_build": self.list_build}
+                "pad": self.pad, "list_build": self.list_build, "criterion": self.criterion}

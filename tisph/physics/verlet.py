@@ -84,6 +84,7 @@ class LeapfrogVerlet(StepReductions):
     def _update(self, dt: float, dt_sum: float, euler: ti.i32):
         s = self.state
         md = 0.0  # kernel-scope: reduced per thread
+        sd = 0.0
         for i in range(s.n):
             vn = s.v[i]
             rn = s.rho[i]
@@ -95,15 +96,18 @@ class LeapfrogVerlet(StepReductions):
                 else:
                     s.v[i] = s.v_prev[i] + dt_sum * a
                     s.rho[i] = s.rho_prev[i] + dt_sum * s.drho[i]
-                xn = self.nbrs.wrap(s.x[i] + dt * vn + (0.5 * dt * dt) * a)
+                step = dt * vn + (0.5 * dt * dt) * a
+                xn = self.nbrs.wrap(s.x[i] + step)
                 s.x[i] = xn
                 ti.atomic_max(md, self.nbrs.displacement(i, xn))
+                ti.atomic_max(sd, step.norm())
             # non-fluid particles (walls, buffers) are set by their passes: their previous
             # level is simply their present one, so that a buffer particle that turns fluid
             # starts its leapfrog from a consistent pair
             s.v_prev[i] = vn
             s.rho_prev[i] = rn
         self.nbrs.max_disp[None] = md
+        self.nbrs.step_disp[None] = sd
 
     def rate_passes(self, model) -> list[Pass]:
         return [Pass("combined_pass", "step", lambda m, dt: m.interaction.combined_pass(),
