@@ -311,3 +311,26 @@ def test_the_step_keeps_every_pair_within_the_support():
     assert tests["absolute"] == 0
     assert builds["relative"] < builds["absolute"]
     assert tests["relative"] < 0.6 * 120  # measured 0.45 (67 of 150 steps)
+
+
+def test_parked_and_woken_particles_under_the_relative_criterion():
+    """A particle parked (made spare) and moved away since the build does not make the list
+    stale; a particle spare at the build that takes part now does (it has no list)."""
+    rng = np.random.default_rng(12)
+    n = 400
+    x = rng.uniform(0.1, 0.9, (n, 2))
+    kinds = np.full(n, FLUID)
+    kinds[:5] = SPARE
+    st, ns = make(x, 2, [0, 0], [1, 1], [False, False], 0.1, kinds=kinds)
+    b0 = ns.builds
+    xs, kd, pid = st.x.to_numpy(), st.kind.to_numpy(), st.pid.to_numpy()
+    live = np.nonzero(kd == FLUID)[0]
+    # everyone moves together past the absolute criterion; one fluid particle is parked
+    moved = xs + np.array([0.6, 0.0]) * ns.skin
+    kd[live[0]] = SPARE
+    moved[live[0]] = [0.95, 0.95]
+    st.from_numpy({"x": moved.astype(np.float32), "kind": kd})
+    assert ns.update() is False and ns.builds == b0
+    kd[pid == 0] = FLUID  # spare at the build, active now
+    st.from_numpy({"kind": kd})
+    assert ns.update() is True and ns.builds == b0 + 1

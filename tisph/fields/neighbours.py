@@ -529,10 +529,11 @@ class NeighbourSearch:
                 i = k
                 if ti.static(not self.reorder):
                     i = self.order[k]
-                d = self.delta(s.x[i], self.x_ref[i])
-                lo = ti.min(lo, d)
-                hi = ti.max(hi, d)
-                cmd = ti.max(cmd, d.dot(d))
+                if s.kind[i] != SPARE:  # parked since the build: in no pass, any distance
+                    d = self.delta(s.x[i], self.x_ref[i])
+                    lo = ti.min(lo, d)
+                    hi = ti.max(hi, d)
+                    cmd = ti.max(cmd, d.dot(d))
             self.disp_lo[c] = lo
             self.disp_hi[c] = hi
             ti.atomic_max(md, cmd)
