@@ -334,3 +334,29 @@ def test_parked_and_woken_particles_under_the_relative_criterion():
     kd[pid == 0] = FLUID  # spare at the build, active now
     st.from_numpy({"kind": kd})
     assert ns.update() is True and ns.builds == b0 + 1
+
+
+def test_tracked_slack_is_spent_by_every_step():
+    """The slack a relative test leaves a tracking mover is spent by every step since, also
+    the steps that stay inside the absolute criterion (which run no test): here moves of
+    1.0, 1.1 and 0.3 skin after a test that left a slack of one skin, the last of which
+    puts pairs at 1.2 skin relative displacement, must rebuild."""
+    rng = np.random.default_rng(21)
+    x = rng.uniform(0.2, 0.8, (500, 2))
+    st, ns = make(x, 2, [0, 0], [1, 1], [False, False], 0.1)
+    ref = st.x.to_numpy().astype(float)
+    s = ns.skin
+    e = np.array([1.0, 0.0])
+    unit = rng.normal(size=ref.shape)
+    unit /= np.linalg.norm(unit, axis=1)[:, None]
+    path = [ref + 0.6 * s * e, ref + 0.1 * s * e, ref + 0.45 * s * unit, ref + 0.6 * s * unit]
+    prev = ref
+    b0 = ns.builds
+    rebuilt = []
+    for xk in path:
+        st.x.from_numpy(xk.astype(np.float32))
+        ns.max_disp[None] = float(np.max(np.linalg.norm(xk - ref, axis=1)))
+        ns.step_disp[None] = float(np.max(np.linalg.norm(xk - prev, axis=1)))
+        rebuilt.append(ns.update(tracked=True))
+        prev = xk
+    assert rebuilt == [False, False, False, True] and ns.builds == b0 + 1

@@ -596,8 +596,11 @@ class NeighbourSearch:
 
         While 2 max|d| ≤ skin the list is fresh under either criterion and nothing more
         runs; past that, ``criterion="relative"`` runs the cell test of
-        ``_relative_stale`` (0.3 ms at 160k particles) before it rebuilds."""
+        ``_relative_stale`` (0.8 ms at 160k particles in a slow hour) before it rebuilds,
+        unless a tracking mover's slack says the last test still holds."""
         disp = float(self.max_disp[None]) if tracked else self._max_displacement()
+        if tracked and self.slack is not None:  # every step since the test spends slack
+            self.slack -= 2.0 * float(self.step_disp[None])
         stale = self.force_rebuild or 2.0 * disp > self.skin
         if stale and not self.force_rebuild and self.criterion == "relative":
             stale = self._relative_stale_since(tracked, disp)
@@ -612,10 +615,9 @@ class NeighbourSearch:
         that moves every particle by at most δ (``step_disp``, tracked) grows any
         |d_a − d_b| by at most 2δ, so a test that found the bound ``skin − slack`` holds
         until the steps since have spent the slack."""
-        if tracked and self.slack is not None and disp <= self.far_displacement:
-            self.slack -= 2.0 * float(self.step_disp[None])
-            if self.slack >= 0.0:
-                return False
+        if (tracked and self.slack is not None and self.slack >= 0.0
+                and disp <= self.far_displacement):
+            return False
         stale = bool(self._relative_stale())
         self.slack = (self.skin - float(self.rel_bound[None])) if tracked else None
         return stale
