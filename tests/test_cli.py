@@ -72,6 +72,18 @@ def test_explain_shows_only_enabled_effects():
     assert off["parameters"]["sps"]["value"] is False
 
 
+def test_explain_shows_the_list_criterion_and_the_uniform_mass():
+    """The list's staleness criterion is a --set choice (relative by default); a scene whose
+    particles all carry one mass shows it as the constant the pair terms use."""
+    tg = explain("taylor-green", "--resolution", "16")
+    assert tg["neighbours"]["criterion"] == "relative"
+    assert tg["uniform_mass"] == pytest.approx(1.0 / 16 ** 2, rel=1e-6)
+    ab = explain("taylor-green", "--resolution", "16", "--set", "list_criterion=absolute")
+    assert ab["neighbours"]["criterion"] == "absolute"
+    bad = tisph("taylor-green", "--set", "list_criterion=sometimes", "--explain")
+    assert bad.returncode == 2 and "list_criterion" in bad.stderr
+
+
 def test_tiny_run_writes_summary(tmp_path):
     out = tmp_path / "run"
     r = tisph("poiseuille", "--t-end", "0.05", "--out", str(out), "--quiet", "--no-render",

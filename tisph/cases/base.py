@@ -54,6 +54,10 @@ ENGINE_PARAMS: dict[str, Param] = {
     "reorder": Param(True, "reorder particle data by cell at each list rebuild", "onoff"),
     "skin": Param(0.15, "Verlet list skin as a fraction of the kernel support", min=0.0,
                   max=2.0),
+    "list_criterion": Param("relative", "when the Verlet list is rebuilt: relative (nearby "
+                            "cells' displacements against each other exceed the skin) or "
+                            "absolute (2 max displacement > skin)", "choice",
+                            ("relative", "absolute")),
     "density_band": Param(0.05, "instability watch: largest |rho/rho0 - 1| allowed",
                           min=0.0, max=1.0, min_exclusive=True),
     "watch_every": Param(50, "instability watch interval in steps", "int", min=1),
@@ -201,7 +205,8 @@ class Scene:
         return ModelSpec(dim=self.dim, dx=dx, h=h, domain=domain, particles=particles,
                          eos=eos, effects=effects, kernel=p["kernel"], wall=wall,
                          turbulence=turbulence, dt=self.dt_params(), reorder=p["reorder"],
-                         skin=p["skin"], integrator=p["integrator"],
+                         skin=p["skin"], list_criterion=p["list_criterion"],
+                         integrator=p["integrator"],
                          euler_interval=p["euler_interval"])
 
 
