@@ -271,17 +271,18 @@ def test_parallel_binning_equals_serial(dim, periodic):
     assert p["lists"] == s["lists"]
 
 
-def test_the_step_keeps_every_pair_within_the_support():
+@pytest.mark.parametrize("integrator", ["verlet", "kdk"])
+def test_the_step_keeps_every_pair_within_the_support(integrator):
     """A whole step (Taylor–Green carried by a uniform stream, 1,024 particles): after every
     step the list holds every pair within the support (brute force), under the relative
-    criterion with the slack the one-sweep leapfrog tracks (which skips most of the
+    criterion with the slack the integrator's mover tracks (which skips most of the
     per-step tests); it rebuilds fewer times than the absolute criterion over the same
     steps. (Without the tracked slack, ``test_relative_criterion_never_misses_a_pair``.)"""
     from tisph.cases.taylor_green import TaylorGreen
     from tisph.model import Model
 
     params = {"resolution": 32, "shifting": False, "viscosity_renormalise": False,
-              "volume_constraint": False, "h_ratio": 1.5, "integrator": "verlet"}
+              "volume_constraint": False, "h_ratio": 1.5, "integrator": integrator}
     builds, tests = {}, {}
     for criterion in ("relative", "absolute"):
         spec = TaylorGreen(params).build()
@@ -310,7 +311,7 @@ def test_the_step_keeps_every_pair_within_the_support():
         builds[criterion], tests[criterion] = nb.builds - b0, calls[0]
     assert tests["absolute"] == 0
     assert builds["relative"] < builds["absolute"]
-    assert tests["relative"] < 0.6 * 120  # measured 0.45 (67 of 150 steps)
+    assert tests["relative"] < 0.6 * 120  # measured 0.45 (verlet: 67 of 150 steps)
 
 
 def test_parked_and_woken_particles_under_the_relative_criterion():

@@ -127,11 +127,18 @@ class KickDriftKick(StepReductions):
     @ti.kernel
     def drift(self, dt: float):
         s = self.state
+        md = 0.0  # kernel-scope: reduced per thread
+        sd = 0.0
         for i in range(s.n):
             if s.kind[i] == FLUID:
-                x = s.x[i] + dt * s.v[i]
-                x = self.nbrs.wrap(x)
+                step = dt * s.v[i]
+                x = self.nbrs.wrap(s.x[i] + step)
                 s.x[i] = x
+                # the list's displacement test, folded in (``NeighbourSearch.update``)
+                ti.atomic_max(md, self.nbrs.displacement(i, x))
+                ti.atomic_max(sd, step.norm())
+        self.nbrs.max_disp[None] = md
+        self.nbrs.step_disp[None] = sd
 
     def rate_passes(self, model) -> list[Pass]:
         """Density pass and density update by dt, then the pressure-side passes and the
@@ -164,13 +171,17 @@ class KickDriftKick(StepReductions):
 
     def step_passes(self, model) -> list[Pass]:
         kick = Pass("kick", "step", lambda m, dt: self.kick(0.5 * dt), "v += dt/2 a (fluid)")
+        # the drift tracked the fluid's displacement; passes that move particles (buffers,
+        # shifting) make the list check its own
+        tracked = not model.stage_passes["post_drift"]
         return ([kick,
                  Pass("drift", "step", lambda m, dt: self.drift(dt),
                       "x += dt v (fluid), periodic wrap")]
                 + model.stage_passes["post_drift"]
-                + [Pass("neighbour_update", "step", lambda m, dt: m.nbrs.update(),
-                        "rebuild Verlet list (and reorder by cell) when max displacement "
-                        "> skin/2")]
+                + [Pass("neighbour_update", "step",
+                        lambda m, dt: m.nbrs.update(tracked=tracked),
+                        "rebuild Verlet list (and reorder by cell) when it may miss a pair "
+                        "within the support (fields/neighbours.py)")]
                 + self.rate_passes(model)
                 + [kick]
                 + model.stage_passes["post_step"])

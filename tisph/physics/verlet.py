@@ -151,8 +151,8 @@ class LeapfrogVerlet(StepReductions):
                       f"{self.euler_interval} steps); x += dt v + dt^2 a/2 (fluid)")]
                 + sp["post_drift"]
                 + [Pass("neighbour_update", "step", lambda m, dt: m.nbrs.update(tracked=tracked),
-                        "rebuild Verlet list (and reorder by cell) when max displacement "
-                        "> skin/2")]
+                        "rebuild Verlet list (and reorder by cell) when it may miss a pair "
+                        "within the support (fields/neighbours.py)")]
                 + sp["pre_rates"] + self.rate_passes(model) + sp["post_step"])
 
     def finish_step(self, dt: float) -> None:
