@@ -64,7 +64,7 @@ class ParticleState:
     def set_uniform_mass(self) -> float | None:
         """Before any kernel compiles: when every particle that takes part (all but the
         spare ones) carries the same mass, make :meth:`mass` that constant, so that a pair
-        term reads one field fewer per neighbour (the sweeps are bound by their gathers,
+        term reads one field fewer per neighbour (0.945–0.965× the fused sweep at 160k,
         ``benchmarks/results/sweep_experiments.md`` §10). Returns the mass, or None."""
         m = self.m.to_numpy()
         live = m[self.kind.to_numpy() != SPARE]

@@ -27,8 +27,8 @@ class TaitEOS(Effect):
         self.c0 = float(c0)
         self.gamma = float(gamma)
         self.b = self.c0 ** 2 * self.rho0 / self.gamma  # P0 of eq. 4
-        # γ = 7 (or any whole γ) as repeated multiplication: a float exponent is a call to
-        # pow, which no neighbour sweep can afford and no update needs
+        # γ = 7 (or any whole γ) as repeated multiplication instead of a call to pow (as
+        # exact; no measurable change in the EOS pass, which is mostly its loop's start)
         self.integer_gamma = float(self.gamma).is_integer() and 1 <= self.gamma <= 16
         self.p_background = float(p_background)
 
