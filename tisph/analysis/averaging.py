@@ -57,17 +57,11 @@ class GridInterpolator:
             for q in range(total):
                 cj = cp
                 o = q
-                inside = True
                 for a in ti.static(range(self.dim)):
                     cj[a] += o % span[a] - reach
                     o //= span[a]
-                    if ti.static(nb.periodic[a]):
-                        cj[a] = (cj[a] + nb.ncell[a]) % nb.ncell[a]
-                    else:
-                        if cj[a] < 0 or cj[a] >= nb.ncell[a]:
-                            inside = False
-                if inside:
-                    lin = nb.linear(cj)
+                lin = nb.cell_index(cj)
+                if lin >= 0:
                     s0 = nb.cell_start[lin]
                     for slot in range(s0, s0 + nb.cell_count[lin]):
                         j = nb.order[slot]

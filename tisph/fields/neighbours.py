@@ -204,6 +204,24 @@ class NeighbourSearch:
         return c
 
     @ti.func
+    def cell_index(self, c):
+        """The linear index of cell c, wrapped on periodic axes (c may be up to one grid
+        length off there); −1 when c lies off the grid on a bounded axis."""
+        idx = 0
+        stride = 1
+        inside = True
+        for a in ti.static(range(self.dim)):
+            k = c[a]
+            if ti.static(self.periodic[a]):
+                k = (k + self.ncell[a]) % self.ncell[a]
+            else:
+                if k < 0 or k >= self.ncell[a]:
+                    inside = False
+            idx += k * stride
+            stride *= self.ncell[a]
+        return ti.select(inside, idx, -1)
+
+    @ti.func
     def linear(self, c):
         idx = 0
         stride = 1
@@ -335,16 +353,8 @@ class NeighbourSearch:
         xi = self.state.x[i]
         ci = self.cell_of(xi)
         for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
-            cj = ci + off
-            inside = True
-            for a in ti.static(range(self.dim)):
-                if ti.static(self.periodic[a]):
-                    cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
-                else:
-                    if cj[a] < 0 or cj[a] >= self.ncell[a]:
-                        inside = False
-            if inside:
-                lin = self.linear(cj)
+            lin = self.cell_index(ci + off)
+            if lin >= 0:
                 s0 = self.cell_start[lin]
                 for s in range(s0, s0 + self.cell_count[lin]):
                     j = self.order[s]
@@ -554,21 +564,12 @@ class NeighbourSearch:
             worst = 0.0
             for q in range(half, 5 ** self.dim):
                 cj = cc
-                inside = True
                 o = q
                 for ax in ti.static(range(self.dim)):
                     cj[ax] += o % 5 - 2
                     o //= 5
-                    if ti.static(self.periodic[ax]):
-                        if cj[ax] < 0:
-                            cj[ax] += self.ncell[ax]
-                        if cj[ax] >= self.ncell[ax]:
-                            cj[ax] -= self.ncell[ax]
-                    else:
-                        if cj[ax] < 0 or cj[ax] >= self.ncell[ax]:
-                            inside = False
-                if inside:
-                    lin = self.linear(cj)
+                lin = self.cell_index(cj)
+                if lin >= 0:
                     # at most the largest |d_a − d_b| of the two cells; < 0 (→ 0) when
                     # either is empty, ≥ 0 otherwise (the two widths sum to ≥ 0)
                     gap = ti.max(ti.max(hi - self.disp_lo[lin], self.disp_hi[lin] - lo), 0.0)
