@@ -91,10 +91,12 @@ def analyse(mean: dict, h: float, batches: list | None, rows_t, rows, xs, run_di
     return out
 
 
-def analyse_mean_field(scene, mf, t0: float, run_dir, flux_history=()) -> dict:
+def analyse_mean_field(scene, mf, t0: float, run_dir, flux_history=(),
+                       extra_arrays: dict | None = None) -> dict:
     """The step's analysis from the accumulator ``mf`` averaged from ``t0``, with the
     mass-flux record ``flux_history`` [(t, in, out), ...]; with a ``run_dir``, the mean field,
-    probes and figures are written there."""
+    probes and figures are written there (and ``extra_arrays``, the scene's own records, into
+    ``mean_field.h5``)."""
     mean = mf.mean(t0)
     h = scene.h_step
     flux = np.asarray(flux_history, float)
@@ -102,7 +104,8 @@ def analyse_mean_field(scene, mf, t0: float, run_dir, flux_history=()) -> dict:
         extra = {"probe_t": np.asarray(mf.probe_t), "probe_u": np.asarray(mf.probe_u),
                  "probe_points": mf.probes, "row_t": np.asarray(mf.row_t),
                  "rows": np.asarray(mf.rows), "flux": flux,
-                 "batch_t0": np.array([b["t0"] for b in mf.batches])}
+                 "batch_t0": np.array([b["t0"] for b in mf.batches]),
+                 **(extra_arrays or {})}
         for i, b in enumerate(mf.batch_means(0.0)):
             extra[f"batch_{i:03d}_u"] = b["u_mean"]
             extra[f"batch_{i:03d}_fluid"] = b["fluid"].astype(np.uint8)

@@ -494,7 +494,8 @@ class BackwardFacingStep(Scene):
         from ..analysis.bfs_report import analyse_mean_field
 
         t0 = self.averaging_start(sim)
-        out = analyse_mean_field(self, self.mean_field, t0, run_dir, self.flux_history)
+        out = analyse_mean_field(self, self.mean_field, t0, run_dir, self.flux_history,
+                                 self.mean_field_extra())
         ob = self.open_boundary
         out["mass_in"] = ob.total_in
         out["mass_out"] = ob.total_out
@@ -507,6 +508,10 @@ class BackwardFacingStep(Scene):
         out.update(self.density_stats.summary(t0, self.h_step))
         out["length_unit"] = "step height h (x/h); x = 0 at the step, y = 0 lower wall"
         return out
+
+    def mean_field_extra(self) -> dict:
+        """Arrays a scene adds to ``mean_field.h5`` for its own re-analysis (none here)."""
+        return {}
 
     def analyze(self, run_dir) -> dict:
         """Reattachment, separation points, profiles and streamlines again from the run's

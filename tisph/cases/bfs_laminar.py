@@ -30,6 +30,10 @@ most 1 %), and ``steadiness_band``, half the 2.5–97.5 % range of the instantan
 over their median. ``steadiness_by_height`` repeats the interval on grid rows at fixed
 heights (0.05, 0.1, 0.2 h): the first grid row sits dx/2 above the wall, where a velocity
 noise that does not shrink with dx moves the zero of u by an amount that grows like 1/dx.
+The same length and steadiness where the mean wall shear stress of the lower wall changes
+sign (``reattachment_wall_shear``, ``steadiness_wall_shear``; ``analysis/wall_shear.py``):
+the references' own definition, free of the first row's O(dx) offset, and with the
+upper wall's crossings (``wall_shear_crossings``), the upper-wall eddy.
 """
 
 from __future__ import annotations
@@ -84,6 +88,15 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
                                "over their mean (steady: <= 1 %)",
         "steadiness_by_height": "the same interval for the zero of the batch-mean u on the "
                                 "grid rows nearest 0.05, 0.1 and 0.2 h above the lower wall",
+        "reattachment_wall_shear": "x_R/h where the mean wall shear stress of the lower wall "
+                                   "turns positive (the references' definition)",
+        "reattachment_wall_shear_interval": "95 % half-width of its batch means",
+        "reattachment_wall_shear_error": "its relative error against the reference",
+        "steadiness_wall_shear": "95 % half-width of the batch x_R by wall shear over the last "
+                                 "quarter, over their mean (steady: <= 1 %)",
+        "steadiness_wall_shear_batches": "those batch x_R/h",
+        "wall_shear_crossings": "zero crossings (x/h) of the mean wall shear stress on the "
+                                "lower and upper walls: separation and reattachment points",
     }
     t_end_default = 40.0
 
@@ -98,6 +111,70 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
             return None
         return REFERENCE.get(float(self.params["re"]))
 
+    def callbacks(self, sim, out_dir):
+        """``bfs``'s, and the wall shear stress of both walls (``analysis/wall_shear.py``):
+        the lower wall's over 0 < x < x_out, the upper wall's over x_in ≤ x < x_out."""
+        from ..analysis.wall_shear import WallShearAccumulator
+        from ..fields.state import WALL
+        from ..simulation import Callback, TimeInterval
+
+        cbs = super().callbacks(sim, out_dir)
+        g = self.geo
+        arr = sim.model.spec.particles
+        x, kind = np.asarray(arr["x"]), np.asarray(arr["kind"])
+        walls = {"lower_wall_shear": (kind == WALL) & (x[:, 1] < 0.0) & (x[:, 0] > 0.0),
+                 "upper_wall_shear": (kind == WALL) & (x[:, 1] > 1.0) & (x[:, 0] >= g["x_in"])}
+        self.wall_shear = {}
+        for name, sel in walls.items():
+            sel &= x[:, 0] < g["x_out"]
+            centres = np.unique(np.round(x[sel, 0] / g["dx"], 6)) * g["dx"]
+            acc = WallShearAccumulator(sim.model, sel, centres, g["dx"],
+                                       self.params["batch_span"], name=name)
+            self.wall_shear[name] = acc
+            cbs.append(Callback(acc, TimeInterval(self.params["sample_interval"]), name=name))
+        return cbs
+
+    def mean_field_extra(self) -> dict:
+        out = {}
+        for acc in self.wall_shear.values():
+            out.update(acc.arrays())
+        return out
+
+    def analyze(self, run_dir) -> dict:
+        """``bfs``'s re-analysis, and the wall-shear metrics from ``mean_field.h5``."""
+        from pathlib import Path
+
+        from ..analysis.bfs_report import read_mean_field
+        from ..analysis.wall_shear import batches_from_arrays
+
+        out = super().analyze(run_dir)
+        d = read_mean_field(Path(run_dir) / "mean_field.h5")
+        records = {name: batches_from_arrays(d, name)
+                   for name in ("lower_wall_shear", "upper_wall_shear")}
+        if all(r is not None for r in records.values()):
+            t = np.asarray(d.get("row_t", []), float)
+            t_steady = t[0] + 0.75 * (t[-1] - t[0]) if len(t) >= 8 else None
+            out.update(self._wall_shear_metrics(records, out["averaging_start"], t_steady))
+        return out
+
+    def _wall_shear_metrics(self, records: dict, t0: float, t_steady) -> dict:
+        from ..analysis.wall_shear import upper_wall_crossings, wall_shear_reattachment
+
+        lx, lower = records["lower_wall_shear"]
+        ux, upper = records["upper_wall_shear"]
+        r = wall_shear_reattachment(lx, lower, self.h_step, t0, t_steady)
+        ref = self.reference_reattachment()
+        xr = r["reattachment"]
+        return {"reattachment_wall_shear": xr,
+                "reattachment_wall_shear_interval": r["interval"],
+                "reattachment_wall_shear_error": (float((xr - ref) / ref) if ref and xr
+                                                  is not None and np.isfinite(xr) else None),
+                "steadiness_wall_shear": r["steadiness"],
+                "steadiness_wall_shear_batches": r["batches"],
+                "wall_shear_crossings": {"lower": r["crossings"],
+                                         "upper": upper_wall_crossings(ux, upper,
+                                                                       self.h_step, t0)}}
+
     def finish(self, sim, run_dir, watch=None) -> dict:
         out = super().finish(sim, run_dir, watch)
         ref = self.reference_reattachment()
@@ -108,6 +185,10 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         mf = self.mean_field
         batches = [dict(b, t0=b["t0"]) for b in mf.batch_means(0.0)]
         out.update(steadiness(mf.xs, mf.ys, self.h_step, mf.row_t, mf.rows, batches))
+        t_steady = out.get("steadiness_window", [None])[0]
+        records = {name: (acc.centres, acc.batch_means(0.0))
+                   for name, acc in self.wall_shear.items()}
+        out.update(self._wall_shear_metrics(records, out["averaging_start"], t_steady))
         return out
 
 
