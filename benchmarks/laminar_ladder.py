@@ -26,6 +26,10 @@ import h5py
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the metrics of the reattachment where the mean wall shear stress turns positive
+WALL_SHEAR_KEYS = ("reattachment_wall_shear", "reattachment_wall_shear_interval",
+                   "reattachment_wall_shear_error", "steadiness_wall_shear",
+                   "wall_shear_crossings")
 RESULTS = ROOT / "benchmarks" / "results"
 
 
@@ -55,6 +59,20 @@ def by_height(row: dict) -> str:
                       for p in prof) + " %"
 
 
+def by_wall_shear(row: dict) -> str:
+    """x_R/h where the mean τ_w turns positive, its error and steadiness; "—" for rows run
+    before the wall shear stress was recorded."""
+    xr = row.get("reattachment_wall_shear")
+    if xr is None:
+        return "— | — | —"
+    ci, err, st = (row.get(k) for k in ("reattachment_wall_shear_interval",
+                                         "reattachment_wall_shear_error",
+                                         "steadiness_wall_shear"))
+    return (f"{xr:.3f}" + (f" ± {ci:.3f}" if ci else "") + " | "
+            + ("—" if err is None else f"{100 * err:+.1f} %") + " | "
+            + ("—" if st is None else f"{100 * st:.2f} %"))
+
+
 def one(run: Path, re: float, n: int, t_end: float, collect: bool) -> dict | None:
     summary = run / "summary.json"
     if not summary.exists() or not json.loads(summary.read_text()).get("complete"):
@@ -79,6 +97,7 @@ def one(run: Path, re: float, n: int, t_end: float, collect: bool) -> dict | Non
             "reattachment_length": xr, "reattachment_interval": a.get("reattachment_interval"),
             "reference": ref, "error": (xr - ref) / ref if ref else None,
             "upper_wall": a.get("separation_points", {}).get("upper"),
+            **{k: a.get(k) for k in WALL_SHEAR_KEYS},
             **steadiness_of(run)}
 
 
@@ -109,12 +128,16 @@ def main(argv=None) -> int:
                                                             indent=1))
     lines = [f"`python benchmarks/laminar_ladder.py` ({stamp}, f32; bfs-laminar defaults, "
              "t = 40; each row's wall seconds on its own 2-core machine, last column).", "",
-             "| Re_D | across H2 | particles | x_R/h (95 %) | Erturk 2008 | error | steadiness "
-             "interval (band) | interval at 0.05 / 0.1 / 0.2 h | wall s | machine |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "First row: x_R/h where the batch-mean u on the grid row nearest the wall "
+             "changes sign; by τ_w: where the mean wall shear stress of the lower wall "
+             "turns positive (Erturk's definition; `tisph/analysis/wall_shear.py`).", "",
+             "| Re_D | across H2 | particles | x_R/h, first row (95 %) | Erturk 2008 | error "
+             "| steadiness interval (band) | interval at 0.05 / 0.1 / 0.2 h | x_R/h by τ_w "
+             "(95 %) | error | steadiness | wall s | machine |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if not r["ok"]:
-            lines.append(f"| {r['re']:g} | {r['resolution']} | failed | | | | | | | |")
+            lines.append(f"| {r['re']:g} | {r['resolution']} | failed |" + " |" * 10)
             continue
         ci = r["reattachment_interval"]
         lines.append(
@@ -123,7 +146,8 @@ def main(argv=None) -> int:
             f"{r['reference']} | {100 * r['error']:+.1f} % | "
             f"{100 * (r['steadiness_interval'] or float('nan')):.2f} % "
             f"({100 * (r['steadiness_band'] or float('nan')):.1f} %) | "
-            f"{by_height(r)} | {r['wall_seconds']:.0f} | {r.get('cpu') or 'x86_64'}, "
+            f"{by_height(r)} | {by_wall_shear(r)} | {r['wall_seconds']:.0f} | "
+            f"{r.get('cpu') or 'x86_64'}, "
             f"{r.get('threads') or 1} thread{'s' if (r.get('threads') or 1) > 1 else ''}"
             f"{', ' + r['date'] if r.get('date') else ''} |")
     lines += ["", "Observed order of convergence towards Erturk's value (least-squares slope of "
@@ -135,7 +159,15 @@ def main(argv=None) -> int:
         if len(pts) >= 3:
             order = float(np.polyfit(np.log([p[0] for p in pts]),
                                      np.log([p[1] for p in pts]), 1)[0])
-            lines.append(f"- Re_D = {re:g}: order {order:.2f} over {len(pts)} resolutions")
+            lines.append(f"- Re_D = {re:g}, first row: order {order:.2f} over {len(pts)} "
+                         "resolutions")
+        pts = [(1.0 / r["resolution"], abs(r["reattachment_wall_shear_error"])) for r in rows
+               if r["ok"] and r["re"] == re and r.get("reattachment_wall_shear_error")]
+        if len(pts) >= 3:
+            order = float(np.polyfit(np.log([p[0] for p in pts]),
+                                     np.log([p[1] for p in pts]), 1)[0])
+            lines.append(f"- Re_D = {re:g}, by τ_w: order {order:.2f} over {len(pts)} "
+                         "resolutions")
     (RESULTS / "laminar_ladder.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {RESULTS / 'laminar_ladder.md'}")
     return 0

@@ -53,6 +53,22 @@ def test_laminar_step_reattaches_at_the_ladders_value(laminar_run):
     assert out["separation_points"]["upper"] == []
 
 
+def test_wall_shear_reattachment_lies_downstream_of_the_first_rows(laminar_run):
+    """Where the mean wall shear stress of the lower wall turns positive (Erturk's
+    definition; ``analysis/wall_shear.py``): measured 2.750 at 20 across (t = 25). The
+    first grid row's zero of u lies upstream of it by β y1/α (``analysis/wall_shear.py``:
+    the adverse pressure gradient's curvature of u next to the wall), measured 0.074 h at
+    20 across in the ladder (t = 40) and 0.081 h here; it must be positive and at least half
+    of that (the batch-means intervals are ±0.02 h). Tolerance on the value: ± 0.055 h,
+    the ladder's step from 20 to 30 across by τ_w (2.756 → 2.811). No crossing on the upper
+    wall at Re_D = 100."""
+    scene, sim, out = laminar_run
+    xr = out["reattachment_wall_shear"]
+    assert xr == pytest.approx(2.750, abs=0.055)
+    assert xr - out["reattachment_length"] > 0.037
+    assert out["wall_shear_crossings"]["upper"] == []
+
+
 def test_laminar_step_conserves_mass_and_stays_in_the_channel(laminar_run):
     """Particles in = out over the averaging window to 1 % (measured 0.2 %); no NaN; every
     fluid particle inside the channel (the instability watch would have stopped the run)."""
