@@ -2,11 +2,12 @@
 ratio 2, 20 particles across the outlet channel, t = 25 (about a minute on 2 cores).
 
 Reference: Erturk 2008, x_R/h = 2.922. The resolution ladder of the scene's scheme
-(``docs/results.md``; t = 40, averaged from the steadiness check) measured 2.68, 2.76 and
-2.83 at 20, 30 and 40 across (−8.4, −5.5, −3.3 %); the same without particle shifting 2.41,
-2.52, 2.62. This test pins the 20-across value at t = 25 (measured 2.66 ± 0.02): a change
-of the scheme worth a refinement step (0.085 h from 20 to 30 across) fails it, and so does
-losing the shifting (−0.25 h) or the bubble."""
+(``docs/results.md``; t = 40, averaged from the steadiness check) measured 2.68, 2.77 and
+2.81 at 20, 30 and 40 across on the first grid row (−8.2, −5.2, −3.8 %), and 2.76, 2.81,
+2.87 where the wall shear stress vanishes; the first row without particle shifting 2.41,
+2.52, 2.62. This test pins the 20-across values at t = 25 (measured 2.67 ± 0.02 and 2.75 ±
+0.03): a change of the scheme worth a refinement step (0.085 h from 20 to 30 across) fails
+it, and so does losing the shifting (−0.25 h) or the bubble."""
 
 import numpy as np
 import pytest
