@@ -86,17 +86,8 @@ class WallShearAccumulator:
         b["t1"] = sim.time
 
     def batch_means(self, t_start: float = 0.0) -> list[dict]:
-        """``{"t0", "t1", "tau"}`` of each batch that starts at or after ``t_start``."""
-        return [{"t0": b["t0"], "t1": b["t1"], "tau": b["sum"] / b["samples"],
-                 "samples": b["samples"]}
-                for b in self.batches if b["t0"] >= t_start - 1e-9 and b["samples"]]
-
-    def mean(self, t_start: float = 0.0) -> np.ndarray:
-        """Mean τ_w over the batches from ``t_start`` (sample-weighted)."""
-        use = [b for b in self.batches if b["t0"] >= t_start - 1e-9 and b["samples"]]
-        if not use:
-            raise ValueError("no wall-shear sample at or after the averaging start")
-        return sum(b["sum"] for b in use) / sum(b["samples"] for b in use)
+        """``{"t0", "t1", "tau", "samples"}`` of each batch from ``t_start``."""
+        return _batch_means(self.batches, t_start)
 
     def arrays(self) -> dict:
         """The record as arrays, keys prefixed by ``name`` (for ``mean_field.h5``)."""
@@ -113,10 +104,28 @@ class WallShearAccumulator:
                         else np.zeros((0, len(self.centres))))}
 
     def load_state_dict(self, d: dict) -> None:
-        self.batches = [{"index": int(i), "t0": float(a), "t1": float(b), "samples": int(n),
-                         "sum": np.asarray(s, float)}
-                        for i, a, b, n, s in zip(d["index"], d["t0"], d["t1"], d["samples"],
-                                                 d["sum"])]
+        self.batches = _load_batches(d)
+
+
+def _load_batches(d: dict) -> list[dict]:
+    """The batch sums from the arrays of :meth:`WallShearAccumulator.state_dict`."""
+    return [{"index": int(i), "t0": float(a), "t1": float(b), "samples": int(n),
+             "sum": np.asarray(s, float)}
+            for i, a, b, n, s in zip(d["index"], d["t0"], d["t1"], d["samples"], d["sum"])]
+
+
+def _batch_means(batches: list[dict], t_start: float) -> list[dict]:
+    return [{"t0": b["t0"], "t1": b["t1"], "tau": b["sum"] / b["samples"],
+             "samples": b["samples"]}
+            for b in batches if b["t0"] >= t_start - 1e-9 and b["samples"]]
+
+
+def _mean_tau(batches: list[dict], t_start: float) -> np.ndarray | None:
+    """The sample-weighted mean τ_w of the batch means from ``t_start`` (None: none)."""
+    use = [b for b in batches if b["t0"] >= t_start - 1e-9]
+    if not use:
+        return None
+    return sum(b["tau"] * b["samples"] for b in use) / sum(b["samples"] for b in use)
 
 
 def batches_from_arrays(d: dict, name: str, t_start: float = 0.0
@@ -126,9 +135,9 @@ def batches_from_arrays(d: dict, name: str, t_start: float = 0.0
     arrays hold no such record."""
     if f"{name}_x" not in d:
         return None
-    acc = WallShearAccumulator.__new__(WallShearAccumulator)
-    acc.load_state_dict({k: d[f"{name}_{k}"] for k in ("t0", "t1", "index", "samples", "sum")})
-    return np.asarray(d[f"{name}_x"], float), acc.batch_means(t_start)
+    batches = _load_batches({k: d[f"{name}_{k}"]
+                             for k in ("t0", "t1", "index", "samples", "sum")})
+    return np.asarray(d[f"{name}_x"], float), _batch_means(batches, t_start)
 
 
 def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: float,
@@ -147,12 +156,12 @@ def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: flo
     )
 
     x = np.asarray(centres, float)
-    use = [b for b in batches if b["t0"] >= t_start - 1e-9]
     out = {"reattachment": None, "interval": None, "crossings": [], "steadiness": None,
            "batches": []}
-    if not use:
+    mean = _mean_tau(batches, t_start)
+    if mean is None:
         return out
-    mean = sum(b["tau"] * b["samples"] for b in use) / sum(b["samples"] for b in use)
+    use = [b for b in batches if b["t0"] >= t_start - 1e-9]
     out["reattachment"] = float(instantaneous_reattachment(x, mean, h))
     out["crossings"] = [{"x_over_h": c["x"] / h, "type": c["type"]}
                         for c in wall_zero_crossings(x, mean)]
@@ -180,9 +189,8 @@ def upper_wall_crossings(centres, batches: list[dict], h: float, t_start: float)
     upper wall over the batches from ``t_start``: the upper-wall eddy's ends."""
     from .reattachment import wall_zero_crossings
 
-    use = [b for b in batches if b["t0"] >= t_start - 1e-9]
-    if not use:
+    mean = _mean_tau(batches, t_start)
+    if mean is None:
         return []
-    mean = sum(b["tau"] * b["samples"] for b in use) / sum(b["samples"] for b in use)
     return [{"x_over_h": c["x"] / h, "type": c["type"]}
             for c in wall_zero_crossings(np.asarray(centres, float), mean)]

@@ -111,6 +111,13 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
             return None
         return REFERENCE.get(float(self.params["re"]))
 
+    def relative_error(self, xr: float | None) -> float | None:
+        """(x_R − reference)/reference; None where Erturk has no value or x_R is missing."""
+        ref = self.reference_reattachment()
+        if not ref or xr is None or not np.isfinite(xr):
+            return None
+        return float((xr - ref) / ref)
+
     def callbacks(self, sim, out_dir):
         """``bfs``'s, and the wall shear stress of both walls (``analysis/wall_shear.py``):
         the lower wall's over 0 < x < x_out, the upper wall's over x_in ≤ x < x_out."""
@@ -122,11 +129,11 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         g = self.geo
         arr = sim.model.spec.particles
         x, kind = np.asarray(arr["x"]), np.asarray(arr["kind"])
-        walls = {"lower_wall_shear": (kind == WALL) & (x[:, 1] < 0.0) & (x[:, 0] > 0.0),
-                 "upper_wall_shear": (kind == WALL) & (x[:, 1] > 1.0) & (x[:, 0] >= g["x_in"])}
+        wall = (kind == WALL) & (x[:, 0] < g["x_out"])
+        walls = {"lower_wall_shear": wall & (x[:, 1] < 0.0) & (x[:, 0] > 0.0),
+                 "upper_wall_shear": wall & (x[:, 1] > 1.0) & (x[:, 0] >= g["x_in"])}
         self.wall_shear = {}
         for name, sel in walls.items():
-            sel &= x[:, 0] < g["x_out"]
             centres = np.unique(np.round(x[sel, 0] / g["dx"], 6)) * g["dx"]
             acc = WallShearAccumulator(sim.model, sel, centres, g["dx"],
                                        self.params["batch_span"], name=name)
@@ -152,8 +159,7 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         records = {name: batches_from_arrays(d, name)
                    for name in ("lower_wall_shear", "upper_wall_shear")}
         if all(r is not None for r in records.values()):
-            t = np.asarray(d.get("row_t", []), float)
-            t_steady = t[0] + 0.75 * (t[-1] - t[0]) if len(t) >= 8 else None
+            t_steady = last_quarter_start(d.get("row_t", []))
             out.update(self._wall_shear_metrics(records, out["averaging_start"], t_steady))
         return out
 
@@ -163,12 +169,9 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         lx, lower = records["lower_wall_shear"]
         ux, upper = records["upper_wall_shear"]
         r = wall_shear_reattachment(lx, lower, self.h_step, t0, t_steady)
-        ref = self.reference_reattachment()
-        xr = r["reattachment"]
-        return {"reattachment_wall_shear": xr,
+        return {"reattachment_wall_shear": r["reattachment"],
                 "reattachment_wall_shear_interval": r["interval"],
-                "reattachment_wall_shear_error": (float((xr - ref) / ref) if ref and xr
-                                                  is not None and np.isfinite(xr) else None),
+                "reattachment_wall_shear_error": self.relative_error(r["reattachment"]),
                 "steadiness_wall_shear": r["steadiness"],
                 "steadiness_wall_shear_batches": r["batches"],
                 "wall_shear_crossings": {"lower": r["crossings"],
@@ -177,11 +180,8 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
 
     def finish(self, sim, run_dir, watch=None) -> dict:
         out = super().finish(sim, run_dir, watch)
-        ref = self.reference_reattachment()
-        out["reference_reattachment"] = ref
-        xr = out.get("reattachment_length")
-        out["reattachment_error"] = (float((xr - ref) / ref) if ref and xr is not None
-                                     and np.isfinite(xr) else None)
+        out["reference_reattachment"] = self.reference_reattachment()
+        out["reattachment_error"] = self.relative_error(out.get("reattachment_length"))
         mf = self.mean_field
         batches = [dict(b, t0=b["t0"]) for b in mf.batch_means(0.0)]
         out.update(steadiness(mf.xs, mf.ys, self.h_step, mf.row_t, mf.rows, batches))
@@ -190,6 +190,15 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
                    for name, acc in self.wall_shear.items()}
         out.update(self._wall_shear_metrics(records, out["averaging_start"], t_steady))
         return out
+
+
+def last_quarter_start(row_t) -> float | None:
+    """The start of the last quarter of a sample record (None: fewer than 8 samples), the
+    window the steadiness is judged over."""
+    t = np.asarray(row_t, float)
+    if len(t) < 8:
+        return None
+    return float(t[0] + 0.75 * (t[-1] - t[0]))
 
 
 def steadiness(xs, ys, h: float, row_t, rows, batches: list) -> dict:
@@ -206,9 +215,9 @@ def steadiness(xs, ys, h: float, row_t, rows, batches: list) -> dict:
 
     out = {"steadiness_band": None, "steadiness_interval": None, "steadiness_by_height": []}
     t = np.asarray(row_t)
-    if len(t) < 8:
+    t_quarter = last_quarter_start(t)
+    if t_quarter is None:
         return out
-    t_quarter = t[0] + 0.75 * (t[-1] - t[0])
     out["steadiness_window"] = [float(t_quarter), float(t[-1])]
     last = np.asarray(rows)[t >= t_quarter]
     inst = np.array([instantaneous_reattachment(xs, r, h) for r in last])
