@@ -24,10 +24,10 @@ CHILD = """
 import statistics, sys, time
 sys.path.insert(0, sys.argv[1])
 import taichi as ti
-from tisph import backend
+from tisph.base import backend
 backend.init("cpu", "f32")
-from tisph.cases.bfs import BackwardFacingStep
-from tisph.model import Model
+from tisph.cases.bfs.scene import BackwardFacingStep
+from tisph.engine.model import Model
 params = {}
 for kv in sys.argv[2].split(",") if sys.argv[2] else []:
     k, v = kv.split("=", 1)
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         print(line, flush=True)
         lines.append(line)
     if out is not None:
-        from tisph.run_record import machine
+        from tisph.app.run_record import machine
 
         cpu = machine().get("cpu") or platform.machine()
         head = (f"`python benchmarks/bfs_step_cost.py {' '.join(args)}` "

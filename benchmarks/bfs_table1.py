@@ -6,13 +6,13 @@ Closures (stated before any row ran, with their argument in ``docs/results.md``)
 - ``none``: standard SPH (no eddy viscosity, no wall function), the paper's first rows;
 - ``sps``: SPH + Smagorinsky SPS at the paper's Δ = h (C_S = 0.2) + log-law wall functions;
 - ``ml``: Prandtl's mixing length with Escudier's limit, ℓ = min(0.41 d, 0.09 δ)
-  (``physics/turbulence.py``), + wall functions: a RANS length fixed by the geometry.
+  (``engine/physics/turbulence.py``), + wall functions: a RANS length fixed by the geometry.
 - ``ke``: the standard k–ε model (Launder & Spalding 1974, ``physics/k_epsilon.py``) with
   the wall functions' log-law values on the first row: a RANS length carried by the flow.
 
 The scheme (``ACCURATE``): h = 1.6 dx, particle shifting C = 2, Taylor-corrected, along the
 walls only, the inflow buffer's density following the fluid — the laminar step's scheme
-(``cases/bfs_laminar.py``) with the turbulent scene's Cleary viscosity, background pressure
+(``cases/bfs/laminar.py``) with the turbulent scene's Cleary viscosity, background pressure
 and volume relaxation. Each row is one ``python -m tisph bfs`` run into ``--runs DIR``
 (outside the repository; a killed row resumes from its checkpoint on the next call):
 
@@ -82,8 +82,8 @@ def run_command(row: str, runs: Path, t_end: float, threads: int, arch: str) -> 
 
 def shear_layer_eddy_viscosity(run: Path, window: tuple[float, float], h_step: float) -> dict:
     """Mean ν_T over the shear-layer box, over the snapshots inside the averaging window."""
-    from tisph.fields.state import FLUID
-    from tisph.io.snapshots import list_snapshots, read_snapshot
+    from tisph.engine.fields.state import FLUID
+    from tisph.services.io.snapshots import list_snapshots, read_snapshot
 
     x0, x1, dy = SHEAR_LAYER
     vals = []
@@ -171,7 +171,7 @@ def _f(v, fmt):
 
 
 def markdown(rows: list, stamp: str) -> str:
-    from tisph.analysis.references import table1_reference_rows
+    from tisph.cases.bfs.references import table1_reference_rows
 
     out = [f"`python benchmarks/bfs_table1.py --runs DIR --collect` ({stamp}, f32). Each "
            "row's wall seconds are those of its own 2-core machine (CPU and threads in the "

@@ -18,12 +18,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tisph.analysis.reattachment import (  # noqa: E402
+from tisph.cases import get_scene  # noqa: E402
+from tisph.cases.bfs.reattachment import (  # noqa: E402
     batch_means_interval,
     mean_reattachment_length,
 )
-from tisph.cases import get_scene  # noqa: E402
-from tisph.io.jsonfile import load_json  # noqa: E402
+from tisph.services.io.jsonfile import load_json  # noqa: E402
 
 
 def window_reattachment(run_dir: Path, t_from: float, t_to: float, merge: int = 1) -> dict:

@@ -33,7 +33,7 @@ def measure(scene_name: str, sets: dict, steps: int) -> dict:
     from throughput import profiled_steps, timed_steps
 
     from tisph.cases import get_scene
-    from tisph.model import Model
+    from tisph.engine.model import Model
 
     sc = get_scene(scene_name)(sets)
     model = Model(sc.build())
@@ -49,7 +49,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--threads", type=int, default=2)
     a = ap.parse_args()
-    from tisph import backend
+    from tisph.base import backend
 
     backend.init("cpu", "f32", a.threads)
     rows = []

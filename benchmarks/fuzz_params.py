@@ -1,5 +1,5 @@
 """Parameter fuzzing with a large budget: hypothesis draws valid combinations of every
-scene's parameters over the full ranges their specs allow (``tisph.reliability.fuzz``,
+scene's parameters over the full ranges their specs allow (``tisph.app.fuzz``,
 ``wide=True``), runs each for at most a few dozen steps with the instability watch at every
 step, and sorts the outcome: ran, refused in one line, or a finding (traceback, watch trip,
 late or multi-line refusal). Each finding is then reduced greedily to the fewest changed
@@ -23,14 +23,14 @@ from hypothesis import strategies as st
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tisph import backend  # noqa: E402
-from tisph.cases import scenes  # noqa: E402
-from tisph.reliability.fuzz import (  # noqa: E402
+from tisph.app.fuzz import (  # noqa: E402
     MAX_STEPS,
     Combination,
     combinations,
     try_combination,
 )
+from tisph.base import backend  # noqa: E402
+from tisph.cases import scenes  # noqa: E402
 
 
 class _BudgetSpent(Exception):

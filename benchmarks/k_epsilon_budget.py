@@ -53,9 +53,9 @@ def boxes(h: float) -> dict:
 
 
 def budget(run: Path) -> dict:
-    from tisph.cases.bfs import BackwardFacingStep
-    from tisph.fields.state import FLUID
-    from tisph.io.snapshots import list_snapshots, read_snapshot
+    from tisph.cases.bfs.scene import BackwardFacingStep
+    from tisph.engine.fields.state import FLUID
+    from tisph.services.io.snapshots import list_snapshots, read_snapshot
 
     meta = json.loads((run / "scene.json").read_text())
     p = meta["params"]

@@ -1,5 +1,5 @@
 """The laminar backward-facing step ladder: ``bfs-laminar`` at Re_D and resolutions, against
-Erturk 2008 (``tisph/cases/bfs_laminar.py``), with the steadiness of each run.
+Erturk 2008 (``tisph/cases/bfs/laminar.py``), with the steadiness of each run.
 
     python benchmarks/laminar_ladder.py --runs /scratch/ladder                 # run all
     python benchmarks/laminar_ladder.py --runs /scratch/ladder --re 100 --resolutions 20 30
@@ -34,7 +34,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 
 
 def steadiness_of(run: Path) -> dict:
-    from tisph.cases.bfs_laminar import LaminarBackwardFacingStep, steadiness
+    from tisph.cases.bfs.laminar import LaminarBackwardFacingStep, steadiness
 
     meta = json.loads((run / "scene.json").read_text())
     scene = LaminarBackwardFacingStep(meta["params"])
@@ -140,7 +140,7 @@ def main(argv=None) -> int:
              "t = 40; each row's wall seconds on its own 2-core machine, last column).", "",
              "First row: x_R/h where the batch-mean u on the grid row nearest the wall "
              "changes sign; by τ_w: where the mean wall shear stress of the lower wall "
-             "turns positive (Erturk's definition; `tisph/analysis/wall_shear.py`). The last "
+             "turns positive (Erturk's definition; `tisph/cases/bfs/wall_shear.py`). The last "
              "column judges the steadiness by the zero of a least-squares line through τ_w "
              "over ±0.1 / 0.2 / 0.4 h about the crossing (`wall_shear.fitted_zero`), which "
              "does not count the column-scale noise of the wall particles as motion of the "

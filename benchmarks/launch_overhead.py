@@ -35,7 +35,7 @@ K = 8  # loops per fused kernel, and kernels per separate block
 def measure(n: int, threads: int, calls: int, repeats: int) -> dict:
     import taichi as ti
 
-    from tisph import backend
+    from tisph.base import backend
 
     backend.init("cpu", "f32", threads=threads)
 
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
         return 0
     import subprocess
 
-    from tisph.run_record import machine
+    from tisph.app.run_record import machine
 
     rows = []
     for n in a.sizes:  # one process per size: a fresh Taichi runtime each

@@ -42,7 +42,7 @@ import taichi as ti
 t1 = time.perf_counter()
 import tisph.cases
 t2 = time.perf_counter()
-from tisph import backend
+from tisph.base import backend
 backend.init("cpu", "f32")
 t3 = time.perf_counter()
 print(f"{t1 - t0:.3f} {t2 - t1:.3f} {t3 - t2:.3f}")
@@ -105,7 +105,7 @@ def main() -> None:
         if a.baseline is not None:
             base[sc] = measure(sc, a.threads, a.steps, a.repeats, a.baseline.resolve())
         rows.append(measure(sc, a.threads, a.steps, a.repeats))
-    from tisph.run_record import machine
+    from tisph.app.run_record import machine
 
     record = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": platform.machine(),
               "cpu": machine()["cpu"], "python": platform.python_version(),

@@ -96,9 +96,9 @@ def one_loop_kernels(a):
 def plain_model(nx: int, threads: int):
     from throughput import PLAIN
 
-    from tisph import backend
+    from tisph.base import backend
     from tisph.cases.taylor_green import TaylorGreen
-    from tisph.model import Model
+    from tisph.engine.model import Model
 
     backend.init("cpu", "f32", threads)
     model = Model(TaylorGreen({"resolution": nx, **PLAIN, "integrator": "verlet"}).build())
@@ -353,9 +353,9 @@ def interleaved(fns: dict, rounds: int = 15, calls: int = 5) -> None:
 def pad(nx: int, threads: int) -> None:
     from throughput import PLAIN
 
-    from tisph import backend
+    from tisph.base import backend
     from tisph.cases.taylor_green import TaylorGreen
-    from tisph.model import Model
+    from tisph.engine.model import Model
 
     backend.init("cpu", "f32", threads)
     models = {}
@@ -385,7 +385,7 @@ def pad(nx: int, threads: int) -> None:
 
 
 def listbuild(nx: int, threads: int) -> None:
-    from tisph.fields.neighbours import NeighbourSearch
+    from tisph.engine.fields.neighbours import NeighbourSearch
 
     model = plain_model(nx, threads)
     a = model.nbrs

@@ -111,7 +111,7 @@ class TisphCase:
 
     def __init__(self, nx: int, steps: int, params: dict):
         from tisph.cases.taylor_green import TaylorGreen
-        from tisph.model import Model
+        from tisph.engine.model import Model
 
         self.steps = steps
         self.model = Model(TaylorGreen({"resolution": nx, **params}).build())
@@ -213,7 +213,7 @@ def main() -> None:
                     help="rounds of measurement at each N; each code's fastest is reported")
     ap.add_argument("--out", default=str(HERE / "results" / "throughput"))
     a = ap.parse_args()
-    from tisph import backend
+    from tisph.base import backend
 
     backend.init(a.arch, a.precision, a.threads if a.arch == "cpu" else None)
     rows = []
@@ -300,7 +300,7 @@ def main() -> None:
                 ti_rows[0]["s_per_step"] / ti_rows[0]["N"])
             print(f"cost per particle-step ({integ}), N={ti_rows[-1]['N']} vs "
                   f"N={ti_rows[0]['N']}: {scale[integ]:.2f}x")
-    from tisph.run_record import machine
+    from tisph.app.run_record import machine
 
     meta = {"command": " ".join(sys.argv), "machine": platform.platform(),
             "cpu": machine()["cpu"],

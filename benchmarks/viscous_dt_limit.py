@@ -31,8 +31,8 @@ OUT = HERE / "results" / "viscous_dt_limit.md"
 def lattice_bound(h_ratio: float, xi_fn=None, eta2: float = 0.01) -> dict:
     """C_ν at which Δt λ_max = 2 on the lattice, for Wendland C2 in 2D (dx = 1)."""
     sys.path.insert(0, str(ROOT))
-    from tisph.physics.kernel import WendlandC2
-    from tisph.physics.momentum import lattice_viscosity_factor
+    from tisph.engine.physics.kernel import WendlandC2
+    from tisph.engine.physics.momentum import lattice_viscosity_factor
 
     k = WendlandC2(2, h_ratio)
     h = k.h

@@ -31,9 +31,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from tisph.cases.bfs import PRESETS, BackwardFacingStep
-from tisph.cases.bfs_cost import acoustic_dt, viscous_stiffness
-from tisph.physics.momentum import viscous_dt
+from tisph.cases.bfs.cost import acoustic_dt, viscous_stiffness
+from tisph.cases.bfs.scene import PRESETS, BackwardFacingStep
+from tisph.engine.physics.momentum import viscous_dt
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -41,7 +41,7 @@ JSON = RESULTS / "viscous_dt_share.json"
 
 
 def limits(p: dict, dx: float, nu: float, nu_t: float) -> tuple[float, float]:
-    """(acoustic, viscous) limits of the run's scheme at ν + ν_T (``cases/bfs_cost.py``)."""
+    """(acoustic, viscous) limits of the run's scheme at ν + ν_T (``cases/bfs/cost.py``)."""
     return acoustic_dt(p, dx, 1.0), viscous_dt(p["dt_viscous"], p["h_ratio"] * dx, nu + nu_t,
                                                viscous_stiffness(p, dx))
 

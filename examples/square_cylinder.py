@@ -1,7 +1,8 @@
 """Flow past a square cylinder in a plane channel at Re = 100 (2D): drag, lift, Strouhal.
 
 A case written only with tisph's public API (:class:`tisph.Scene`, :mod:`tisph.geometry`,
-:mod:`tisph.analysis.body_force`, :class:`~tisph.physics.open_boundary.OpenBoundary`)::
+:mod:`tisph.services.analysis.body_force`,
+:class:`~tisph.engine.physics.open_boundary.OpenBoundary`)::
 
     python -m tisph examples/square_cylinder.py --threads 1 --out runs/square_cylinder
     python -m tisph examples/square_cylinder.py --resolution 6 --t-end 20   # a quick look
@@ -27,7 +28,7 @@ al.'s (``upstream`` 5 D instead of 12.5 D before the cylinder, ``downstream`` 15
 37.5 D after it) to keep the run within an hour on a CPU; the outflow pressure sits 14.5 D
 behind the cylinder, where the near wake that sets the shedding has closed.
 
-The scheme is that of the laminar backward-facing step (``tisph/cases/bfs_laminar.py``): the
+The scheme is that of the laminar backward-facing step (``tisph/cases/bfs/laminar.py``): the
 Morris viscous term, δ-SPH, the generalised wall, h = 1.6 dx, particle shifting along the
 walls and a background pressure (which keeps the pressure positive in the low-pressure
 wake); the inflow buffer's density follows the fluid (a zero-gradient inlet pressure).
@@ -52,9 +53,9 @@ import math
 import numpy as np
 
 import tisph
-from tisph.analysis.body_force import BodyForces, force_coefficients
-from tisph.geometry import Box, Layout, channel_walls, fill, walls_inside
-from tisph.physics.open_boundary import OpenBoundary
+from tisph.engine.physics.open_boundary import OpenBoundary
+from tisph.services.analysis.body_force import BodyForces, force_coefficients
+from tisph.services.geometry import Box, Layout, channel_walls, fill, walls_inside
 
 #: Breuer et al. 2000, blockage 1/8, parabolic inflow, Re = U_max D/nu = 100
 REFERENCE = {"strouhal": 0.139, "cd_mean": 1.40}

@@ -19,7 +19,7 @@ def worker_threads() -> int:
 
 @pytest.fixture(scope="session", autouse=True)
 def taichi_cpu():
-    from tisph import backend
+    from tisph.base import backend
 
     backend.init(os.environ.get("TISPH_TEST_ARCH", "cpu"), "f32", threads=worker_threads())
     yield
@@ -29,8 +29,8 @@ def run_scene_inline(scene, t_end, max_steps=None, callbacks=True):
     """Run a scene in-process through the run sequence without an output folder (the
     instability watch on; the scene's own callbacks unless ``callbacks`` is off); returns
     (sim, metrics)."""
-    from tisph import backend
-    from tisph.runner import RunOptions, run_sequence
+    from tisph.app.runner import RunOptions, run_sequence
+    from tisph.base import backend
 
     cur = backend.current()
     opts = RunOptions(arch=cur["arch"], precision=cur["precision"], threads=cur["threads"],

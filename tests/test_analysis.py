@@ -1,32 +1,33 @@
-"""Tests of the post-processing in tisph.analysis on synthetic mean fields with known answers
-(pure numpy; no simulation is run)."""
+"""Tests of the step's post-processing (tisph.cases.bfs) and of the generic statistics
+(tisph.services.analysis) on synthetic mean fields with known answers (pure numpy; no
+simulation is run)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from tisph.analysis.profiles import (
+from tisph.cases.bfs.profiles import (
     DEFAULT_STATIONS,
     plot_profiles,
     read_profiles_csv,
     velocity_profiles,
     write_profiles_csv,
 )
-from tisph.analysis.reattachment import (
+from tisph.cases.bfs.reattachment import (
     batch_means_interval,
     instantaneous_reattachment,
     mean_reattachment_length,
     separation_points,
     wall_zero_crossings,
 )
-from tisph.analysis.references import (
+from tisph.cases.bfs.references import (
     KIM_1980_REATTACHMENT,
     REATTACHMENT_REFERENCES,
     table1_reference_rows,
 )
-from tisph.analysis.stats import mser_truncation, statistically_steady
-from tisph.analysis.streamlines import plot_streamlines, stream_function
+from tisph.cases.bfs.streamlines import plot_streamlines, stream_function
+from tisph.services.analysis.stats import mser_truncation, statistically_steady
 
 H = 1.0 / 3.0  # step height for H2 = 1, expansion ratio 1.5
 # Gaussian dip on the upper wall: u = 1 - 1.5 exp(-((x - 6h) / 2h)^2) = 0 at 6h -+ 2h sqrt(ln 1.5)
@@ -454,8 +455,8 @@ def test_density_statistics_by_hand():
     the wall is not counted; the state survives a checkpoint round trip."""
     from types import SimpleNamespace
 
-    from tisph.analysis.density import DensityStatistics
-    from tisph.fields.state import FLUID, WALL
+    from tisph.engine.fields.state import FLUID, WALL
+    from tisph.services.analysis.density import DensityStatistics
 
     dev = (np.arange(201) + 0.5) * 1e-4
     sign = np.where(np.arange(201) % 2 == 0, 1.0, -1.0)
@@ -487,7 +488,7 @@ def test_bfs_report_keeps_the_stations_of_a_short_grid(tmp_path):
     """A mean-field grid ending at x = 4 h (a run with ``outlet_length=4``) holds only Kim's
     stations 1.33 and 2.66 h: the report writes those profiles and lists them, instead of
     failing on the stations beyond the grid."""
-    from tisph.analysis.bfs_report import analyse
+    from tisph.cases.bfs.report import analyse
 
     xs, ys, u, v, fluid = synthetic_field()
     keep = xs <= 4.0 * H

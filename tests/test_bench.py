@@ -10,7 +10,7 @@ from pathlib import Path
 
 import cv2
 
-from tisph.bench import bench_main, ladder, pareto
+from tisph.app.bench import bench_main, ladder, pareto
 
 ROOT = Path(__file__).resolve().parents[1]
 

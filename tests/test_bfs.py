@@ -5,11 +5,11 @@ stability at the paper's Re = 132,000. (The laminar step against its published s
 import numpy as np
 import pytest
 
-from tisph.cases.bfs import BackwardFacingStep
-from tisph.fields.state import FLUID, INLET, OUTLET, SPARE, WALL
-from tisph.model import Model
-from tisph.reliability.watch import InstabilityWatch
-from tisph.simulation import Callback, IterationInterval, Simulation
+from tisph.cases.bfs.scene import BackwardFacingStep
+from tisph.engine.fields.state import FLUID, INLET, OUTLET, SPARE, WALL
+from tisph.engine.model import Model
+from tisph.engine.simulation import Callback, IterationInterval, Simulation
+from tisph.services.reliability.watch import InstabilityWatch
 
 
 def build(params):
@@ -31,7 +31,7 @@ def test_geometry_no_fluid_in_solids_and_wall_layers_complete():
     # complete layers: for fluid particles away from the open ends, the kernel support is
     # filled — Shepard sum Σ V W within 1.5 % of 1 (as on an unbounded lattice)
     dx, h = geo["dx"], geo["h"]
-    from tisph.physics.kernel import WendlandC2
+    from tisph.engine.physics.kernel import WendlandC2
 
     k = WendlandC2(2, h)
     sel = np.nonzero(fl & (x[:, 0] > geo["x_in"] + 2 * h) & (x[:, 0] < geo["x_out"] - 2 * h))[0]
@@ -183,7 +183,7 @@ def test_an_inlet_channel_of_fewer_than_four_particles_is_refused():
     """Expansion ratio 7.474 at 7 across H2 leaves H1/dx = 0.9 particles for the inflow
     profile (fuzzing found it ending in a traceback in the analysis): refused before the
     run with a one-line UserError naming the count; 4 rows (resolution 6, ER 1.5) build."""
-    from tisph.errors import UserError
+    from tisph.base.errors import UserError
 
     with pytest.raises(UserError, match="0.9 particles across the inlet channel"):
         BackwardFacingStep({"resolution": 7, "expansion_ratio": 7.474})

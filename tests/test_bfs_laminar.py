@@ -1,4 +1,4 @@
-"""Laminar backward-facing step (``tisph/cases/bfs_laminar.py``) at Re_D = 100, expansion
+"""Laminar backward-facing step (``tisph/cases/bfs/laminar.py``) at Re_D = 100, expansion
 ratio 2, 20 particles across the outlet channel, t = 25 (about a minute on 2 cores).
 
 Reference: Erturk 2008, x_R/h = 2.922. The resolution ladder of the scene's scheme
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_scene_inline
-from tisph.cases.bfs_laminar import REFERENCE, LaminarBackwardFacingStep
-from tisph.fields.state import FLUID
+from tisph.cases.bfs.laminar import REFERENCE, LaminarBackwardFacingStep
+from tisph.engine.fields.state import FLUID
 
 # its tests share a module fixture (one run): one xdist worker takes them all
 pytestmark = pytest.mark.xdist_group("bfs_laminar")
@@ -56,8 +56,8 @@ def test_laminar_step_reattaches_at_the_ladders_value(laminar_run):
 
 def test_wall_shear_reattachment_lies_downstream_of_the_first_rows(laminar_run):
     """Where the mean wall shear stress of the lower wall turns positive (Erturk's
-    definition; ``analysis/wall_shear.py``): measured 2.750 at 20 across (t = 25). The
-    first grid row's zero of u lies upstream of it by β y1/α (``analysis/wall_shear.py``:
+    definition; ``cases/bfs/wall_shear.py``): measured 2.750 at 20 across (t = 25). The
+    first grid row's zero of u lies upstream of it by β y1/α (``cases/bfs/wall_shear.py``:
     the adverse pressure gradient's curvature of u next to the wall), measured 0.074 h at
     20 across in the ladder (t = 40) and 0.081 h here; it must be positive and at least half
     of that (the batch-means intervals are ±0.02 h). Tolerance on the value: ± 0.055 h,
@@ -87,7 +87,7 @@ def _synthetic_steadiness(shift, noise):
     zero of u on the row at height y lies at x = X + shift_b + noise_b / y (exact: u is
     linear in x along a row). Batches before the last quarter carry X = 0.5 and must not
     count."""
-    from tisph.cases.bfs_laminar import steadiness
+    from tisph.cases.bfs.laminar import steadiness
 
     h, big_x = 0.5, 1.5
     xs = np.arange(0.005, 5.0, 0.01)

@@ -1,4 +1,4 @@
-"""The body-force metric (``tisph/analysis/body_force.py``): Newton's third law against the
+"""The body-force metric (``tisph/services/analysis/body_force.py``): Newton's third law against the
 fluid's momentum balance, the hydrostatic force on a floor, and the wall shear of plane
 Poiseuille flow at steady state."""
 
@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_scene_inline
-from tisph import geometry as geo
-from tisph.analysis.body_force import BodyForces, force_coefficients
+from tisph.base.params import Param
 from tisph.cases.base import Scene, as_domain
 from tisph.cases.channel import Poiseuille
-from tisph.fields.state import FLUID, WALL
-from tisph.model import Model
-from tisph.params import Param
+from tisph.engine.fields.state import FLUID, WALL
+from tisph.engine.model import Model
+from tisph.services import geometry as geo
+from tisph.services.analysis.body_force import BodyForces, force_coefficients
 
 
 class _Basin(Scene):

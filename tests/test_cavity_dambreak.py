@@ -10,8 +10,8 @@ import pytest
 from tests.conftest import run_scene_inline
 from tisph.cases.cavity import GHIA_U, GHIA_V, GHIA_X, GHIA_Y, LidDrivenCavity, shepard_velocity
 from tisph.cases.dam_break import MARTIN_MOYCE, DamBreak
-from tisph.fields.state import FLUID
-from tisph.physics.kernel import make_kernel
+from tisph.engine.fields.state import FLUID
+from tisph.engine.physics.kernel import make_kernel
 
 
 def _fluid(sim):
@@ -118,8 +118,8 @@ def test_still_water_tank_hydrostatic_walls():
 def test_explain_both_scenes():
     """Both scenes resolve and build along the CLI's path (explain: nothing runs; the
     session's Taichi initialisation is kept) with the published defaults."""
-    from tisph.run_record import explain
-    from tisph.runner import RunOptions, build_model, make_scene
+    from tisph.app.run_record import explain
+    from tisph.app.runner import RunOptions, build_model, make_scene
 
     def info(name):
         scene, t_end = make_scene(name, RunOptions(progress=False))

@@ -238,8 +238,8 @@ def test_full_disk_keeps_the_checkpoint_and_resumes(tmp_path, monkeypatch, capsy
     line; once there is space again, resume completes the run."""
     import errno
 
-    from tisph import cli
-    from tisph.io import outputs
+    from tisph.app import cli
+    from tisph.services.io import outputs
 
     real, calls = outputs.write_snapshot, []
 
@@ -261,7 +261,7 @@ def test_full_disk_keeps_the_checkpoint_and_resumes(tmp_path, monkeypatch, capsy
     err = [ln for ln in capsys.readouterr().err.strip().splitlines()
            if ln.strip() and not ln.startswith("[Taichi]")]
     assert len(err) == 1 and "no space left" in err[0] and "checkpoint.h5 of step" in err[0]
-    from tisph.reliability.checkpoint import load_checkpoint
+    from tisph.services.reliability.checkpoint import load_checkpoint
 
     ck, path = load_checkpoint(out)
     assert path.name == "checkpoint.h5" and int(ck["attrs"]["iteration"]) >= 20
@@ -372,7 +372,7 @@ def test_python_api_runs_a_name_a_file_and_refuses_bad_arguments(tmp_path):
     case file into a folder, and bad arguments as UserError naming the parameter, with the
     CLI's option in the CLI's wording."""
     import tisph
-    from tisph.errors import cli_message
+    from tisph.base.errors import cli_message
 
     r = tisph.run("poiseuille", t_end=0.05, params={"resolution": 10}, quiet=True)
     assert r.out is None and r.summary["complete"] and r.metrics["l2_error"] < 0.05

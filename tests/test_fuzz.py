@@ -21,8 +21,8 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from tests.conftest import worker_threads
+from tisph.app.fuzz import MAX_STEPS, Combination, combinations, try_combination
 from tisph.cases import scenes
-from tisph.reliability.fuzz import MAX_STEPS, Combination, combinations, try_combination
 
 pytestmark = pytest.mark.fuzz
 

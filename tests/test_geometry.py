@@ -1,6 +1,6 @@
-"""Geometry helpers (``tisph/geometry``): fills against areas and volumes, wall layers against
-brute-force distances and analytic normals, the STL path and the assembled particle arrays.
-Plain numpy, no Taichi."""
+"""Geometry helpers (``tisph/services/geometry``): fills against areas and volumes, wall
+layers against brute-force distances and analytic normals, the STL path and the assembled particle
+arrays. Plain numpy, no Taichi."""
 
 import math
 import sys
@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from tisph import geometry as geo
-from tisph.errors import UserError
-from tisph.fields.state import FLUID, WALL
+from tisph.base.errors import UserError
+from tisph.engine.fields.state import FLUID, WALL
+from tisph.services import geometry as geo
 
 
 def _cells_crossed(vertices: np.ndarray, dx: float) -> float:

@@ -1,4 +1,4 @@
-"""The k–ε closure (``tisph/physics/k_epsilon.py``): the decay of homogeneous turbulence
+"""The k–ε closure (``tisph/engine/physics/k_epsilon.py``): the decay of homogeneous turbulence
 against its analytic solution, the SPH diffusion of k against a brute-force lattice sum and
 the conservation law it is built to keep, and the BFS scene's refusals."""
 
@@ -7,8 +7,8 @@ import pytest
 import taichi as ti
 
 from tests.test_physics import lattice_model
-from tisph.physics.continuity import ContinuityEquation
-from tisph.physics.k_epsilon import C_2, C_MU, SIGMA_K, KEpsilonViscosity, inflow_turbulence
+from tisph.engine.physics.continuity import ContinuityEquation
+from tisph.engine.physics.k_epsilon import C_2, C_MU, SIGMA_K, KEpsilonViscosity, inflow_turbulence
 
 
 @ti.data_oriented

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from tisph.physics.kernel import CubicSpline, WendlandC2
+from tisph.engine.physics.kernel import CubicSpline, WendlandC2
 
 
 @ti.kernel

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from tisph.fields.neighbours import NeighbourSearch
-from tisph.fields.state import FLUID, SPARE, ParticleState
+from tisph.engine.fields.neighbours import NeighbourSearch
+from tisph.engine.fields.state import FLUID, SPARE, ParticleState
 
 
 def brute_pairs(x, radius, box=None, periodic=None):
@@ -290,7 +290,7 @@ def test_the_step_keeps_every_pair_within_the_support(integrator):
     per-step tests); it rebuilds fewer times than the absolute criterion over the same
     steps. (Without the tracked slack, ``test_relative_criterion_never_misses_a_pair``.)"""
     from tisph.cases.taylor_green import TaylorGreen
-    from tisph.model import Model
+    from tisph.engine.model import Model
 
     params = {"resolution": 32, "shifting": False, "viscosity_renormalise": False,
               "volume_constraint": False, "h_ratio": 1.5, "integrator": integrator}
@@ -389,9 +389,9 @@ def test_open_boundaries_and_shifting_keep_every_fluid_pair(shifting):
     f32 positions). The run rebuilds, and recycles, and the bound is met while unlisted."""
     from scipy.spatial import cKDTree
 
-    from tisph.cases.bfs_laminar import LaminarBackwardFacingStep
-    from tisph.fields.state import WALL
-    from tisph.model import Model
+    from tisph.cases.bfs.laminar import LaminarBackwardFacingStep
+    from tisph.engine.fields.state import WALL
+    from tisph.engine.model import Model
 
     model = Model(LaminarBackwardFacingStep({"resolution": 10, "shifting": shifting}).build())
     assert all(p.tracks_displacement for p in model.stage_passes["post_drift"])

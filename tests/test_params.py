@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tisph.cases.bfs import BackwardFacingStep
-from tisph.errors import UserError
-from tisph.params import Param, parse_assignments, resolve
+from tisph.base.errors import UserError
+from tisph.base.params import Param, parse_assignments, resolve
+from tisph.cases.bfs.scene import BackwardFacingStep
 
 RE = Param(100.0, "Reynolds number", min=0.0, min_exclusive=True)
 RES = Param(20, "resolution", "int", min=4, max=2000)

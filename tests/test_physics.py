@@ -6,16 +6,20 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from tisph.cases.base import lattice
-from tisph.fields.state import FLUID, SPARE, WALL, ParticleState
-from tisph.model import Domain, Model, ModelSpec
-from tisph.physics.continuity import ContinuityEquation
-from tisph.physics.density_diffusion import DensityDiffusion
-from tisph.physics.eos import TaitEOS
-from tisph.physics.kernel import WendlandC2
-from tisph.physics.momentum import ClearyViscosity, PressureGradient, lattice_viscosity_factor
-from tisph.physics.turbulence import SmagorinskyViscosity
-from tisph.physics.wall_function import WallFunction, friction_velocity, wall_kernel_moment
+from tisph.engine.fields.state import FLUID, SPARE, WALL, ParticleState
+from tisph.engine.model import Domain, Model, ModelSpec
+from tisph.engine.physics.continuity import ContinuityEquation
+from tisph.engine.physics.density_diffusion import DensityDiffusion
+from tisph.engine.physics.eos import TaitEOS
+from tisph.engine.physics.kernel import WendlandC2
+from tisph.engine.physics.momentum import (
+    ClearyViscosity,
+    PressureGradient,
+    lattice_viscosity_factor,
+)
+from tisph.engine.physics.turbulence import SmagorinskyViscosity
+from tisph.engine.physics.wall_function import WallFunction, friction_velocity, wall_kernel_moment
+from tisph.services.geometry.arrays import lattice
 
 
 def lattice_model(n=30, effects=(), periodic=(False, False), v=None, rho=None, extra=None,
@@ -157,7 +161,7 @@ def test_smagorinsky_viscosity_matches_brute_force_next_to_a_wall():
     (∇v)_a = Σ_b (m_b/ρ_b)(v_b − v_a) ⊗ ∇W_ab (paper eq. 7) on a jittered, sheared flow over
     an Adami wall, whose particles lend their no-slip ghost velocity: relative error < 1e-4
     (f32 round-off) on every fluid particle, the near-wall ones included."""
-    from tisph.physics.walls import GeneralisedWall
+    from tisph.engine.physics.walls import GeneralisedWall
 
     rng = np.random.default_rng(3)
     n, nl = 16, 3
@@ -295,7 +299,7 @@ def test_density_diffusion_is_a_laplacian():
 
 def test_repulsive_wall_force_by_hand():
     """Monaghan (1994) LJ force of one wall particle at distance r0/2: D (2^12 − 2^4)/r."""
-    from tisph.physics.walls import RepulsiveWall
+    from tisph.engine.physics.walls import RepulsiveWall
 
     dx = 0.1
     x = np.array([[0.5, 0.5], [0.5, 0.45]])
@@ -317,8 +321,8 @@ def test_generalised_wall_holds_a_hydrostatic_column():
     """Adami walls with the hydrostatic correction: next to the floor a resting column feels
     the same residual acceleration as in its interior (the lattice gradient factor, ~6 % of
     g here, measured), within 2 % of g: the wall adds little error of its own."""
-    from tisph.physics.momentum import BodyForce
-    from tisph.physics.walls import GeneralisedWall
+    from tisph.engine.physics.momentum import BodyForce
+    from tisph.engine.physics.walls import GeneralisedWall
 
     n, nl, g = 20, 3, 1.0
     dx = 1.0 / n

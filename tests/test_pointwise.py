@@ -1,17 +1,17 @@
 """Per-particle updates (``ParticleUpdate``) folded into the integrator's own loops, and the
-time-step maxima taken in the closing kick (``tisph/physics/integrator.py``,
-``tisph/physics/pointwise.py``): each update runs once per step at its stage under both
+time-step maxima taken in the closing kick (``tisph/engine/physics/integrator.py``,
+``tisph/engine/physics/pointwise.py``): each update runs once per step at its stage under both
 integrators, and the folded maxima equal a fresh reduction of the same state."""
 
 import numpy as np
 import pytest
 import taichi as ti
 
-from tisph.cases.bfs_laminar import LaminarBackwardFacingStep
+from tisph.cases.bfs.laminar import LaminarBackwardFacingStep
 from tisph.cases.channel import Poiseuille
-from tisph.fields.state import FLUID
-from tisph.model import Model
-from tisph.physics.effect import Effect, ParticleUpdate
+from tisph.engine.fields.state import FLUID
+from tisph.engine.model import Model
+from tisph.engine.physics.effect import Effect, ParticleUpdate
 
 
 @ti.data_oriented

@@ -13,12 +13,12 @@ import h5py
 import numpy as np
 import pytest
 
+from tisph.base.errors import InstabilityError
 from tisph.cases.channel import Poiseuille
-from tisph.errors import InstabilityError
-from tisph.fields.state import FLUID
-from tisph.model import Model
-from tisph.reliability.watch import InstabilityWatch
-from tisph.simulation import Simulation
+from tisph.engine.fields.state import FLUID
+from tisph.engine.model import Model
+from tisph.engine.simulation import Simulation
+from tisph.services.reliability.watch import InstabilityWatch
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -307,7 +307,7 @@ def test_sigint_stops_with_status_130_a_summary_and_the_movie_part_on_disk(tmp_p
 
 SECOND_SIGNAL = """
 import os, signal, sys, time
-from tisph.reliability.guard import RunGuard
+from tisph.services.reliability.guard import RunGuard
 with RunGuard(sys.argv[1], create=True) as guard:
     os.kill(os.getpid(), signal.SIGTERM)
     time.sleep(0.2)

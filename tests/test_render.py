@@ -13,9 +13,9 @@ import cv2
 import numpy as np
 import pytest
 
-from tisph.errors import UserError
-from tisph.fields.state import FLUID, SPARE, WALL
-from tisph.io.snapshots import write_snapshot
+from tisph.base.errors import UserError
+from tisph.engine.fields.state import FLUID, SPARE, WALL
+from tisph.services.io.snapshots import write_snapshot
 
 # its tests share a module fixture (one run): one xdist worker takes them all
 pytestmark = pytest.mark.xdist_group("render")
@@ -102,7 +102,7 @@ def _interior(lo, hi, w, h, margin):
 
 @pytest.mark.parametrize("pixels_per_h", [None, 3.0])
 def test_uniform_and_linear_fields(pixels_per_h):
-    from tisph.render.rasteriser import Rasteriser
+    from tisph.services.render.rasteriser import Rasteriser
 
     x, vol, kind = _lattice_unit()
     lo, hi, w, h = (-0.25, -0.25), (1.25, 1.25), 150, 120
@@ -128,7 +128,7 @@ def test_uniform_and_linear_fields(pixels_per_h):
 
 
 def test_spare_particles_are_ignored_and_walls_do_not_contribute():
-    from tisph.render.rasteriser import Rasteriser
+    from tisph.services.render.rasteriser import Rasteriser
 
     x, vol, kind = _lattice_unit()
     q = x[:, 0].copy()
@@ -150,7 +150,7 @@ def test_spare_particles_are_ignored_and_walls_do_not_contribute():
 
 
 def test_periodic_wrap_fills_corners():
-    from tisph.render.rasteriser import Rasteriser
+    from tisph.services.render.rasteriser import Rasteriser
 
     x, vol, kind = _lattice_unit()
     r = Rasteriser(len(x), (0, 0), (1, 1), 80, 80, H, periodic=(True, True))
@@ -163,8 +163,8 @@ def test_periodic_wrap_fills_corners():
 
 
 def test_vorticity_of_solid_body_rotation():
-    from tisph.render.context import SceneInfo
-    from tisph.render.pipeline import FieldRenderer
+    from tisph.services.render.context import SceneInfo
+    from tisph.services.render.pipeline import FieldRenderer
 
     x, vol, kind = _lattice_unit()
     om = 1.5
@@ -178,9 +178,9 @@ def test_vorticity_of_solid_body_rotation():
 
 
 def test_solids_and_walls_are_grey_and_sizes_are_as_asked(run_dir):
-    from tisph.render import colormaps
-    from tisph.render.context import SceneInfo
-    from tisph.render.pipeline import FieldRenderer
+    from tisph.services.render import colormaps
+    from tisph.services.render.context import SceneInfo
+    from tisph.services.render.pipeline import FieldRenderer
 
     info = SceneInfo.from_json(json.loads((run_dir / "scene.json").read_text()))
     arrays = channel_particles(1.0)
@@ -197,7 +197,7 @@ def test_solids_and_walls_are_grey_and_sizes_are_as_asked(run_dir):
 
 
 def test_default_size_and_size_parsing():
-    from tisph.render.pipeline import default_size, parse_size
+    from tisph.services.render.pipeline import default_size, parse_size
 
     assert default_size((0, 0), (12, 1.3)) == (960, 104)
     w, h = default_size((0, 0), (1, 1))
@@ -209,7 +209,7 @@ def test_default_size_and_size_parsing():
 
 
 def test_colormap_limits_and_background():
-    from tisph.render import colormaps
+    from tisph.services.render import colormaps
 
     for name in ("viridis", "coolwarm"):
         t = colormaps.get(name)
@@ -224,7 +224,7 @@ def test_colormap_limits_and_background():
 
 
 def test_colour_bar_ticks_are_round_and_span_the_limits():
-    from tisph.render.frame import colour_bar, format_tick, nice_ticks
+    from tisph.services.render.frame import colour_bar, format_tick, nice_ticks
 
     assert nice_ticks(0.0, 1.5) == [0.0, 0.5, 1.0, 1.5]
     assert nice_ticks(-10.0, 10.0) == [-10.0, -5.0, 0.0, 5.0, 10.0]
@@ -236,8 +236,8 @@ def test_colour_bar_ticks_are_round_and_span_the_limits():
 
 
 def test_quantities_scales_and_eddy_viscosity():
-    from tisph.render import quantities
-    from tisph.render.context import SceneInfo
+    from tisph.services.render import quantities
+    from tisph.services.render.context import SceneInfo
 
     info = SceneInfo("s", {"re": 100.0}, (0, 0), (1, 1), (False, False), H, DX,
                      reference_velocity=2.0, rho0=1000.0)
@@ -262,7 +262,7 @@ def test_quantities_scales_and_eddy_viscosity():
 
 # ------------------------------------------------------------------ movie, PNG, panel
 def test_movie_reads_back_with_frame_count_and_size(tmp_path):
-    from tisph.render.movie import MovieWriter
+    from tisph.services.render.movie import MovieWriter
 
     path = tmp_path / "m.mp4"
     with MovieWriter(path, fps=10) as mw:
@@ -291,7 +291,7 @@ def test_movie_reads_back_with_frame_count_and_size(tmp_path):
 
 
 def test_movie_abort_leaves_nothing(tmp_path):
-    from tisph.render.movie import MovieWriter
+    from tisph.services.render.movie import MovieWriter
 
     with pytest.raises(RuntimeError):
         with MovieWriter(tmp_path / "a.mp4") as mw:
@@ -301,7 +301,7 @@ def test_movie_abort_leaves_nothing(tmp_path):
 
 
 def test_png_round_trip(tmp_path):
-    from tisph.render.movie import write_png
+    from tisph.services.render.movie import write_png
 
     img = np.zeros((20, 30, 3), np.uint8)
     img[..., 0] = 255
@@ -312,7 +312,7 @@ def test_png_round_trip(tmp_path):
 
 
 def test_panel_has_one_labelled_tile_per_snapshot():
-    from tisph.render.panel import compose_panel, panel_layout, panel_times
+    from tisph.services.render.panel import compose_panel, panel_layout, panel_times
 
     tiles = [(8.0 * (k + 1), np.full((40, 200, 3), 40 * k, np.uint8)) for k in range(5)]
     img, boxes = compose_panel(tiles, cmap="viridis", vmin=0, vmax=1, label="speed",
@@ -331,11 +331,11 @@ def test_panel_has_one_labelled_tile_per_snapshot():
 
 # ------------------------------------------------------------------ live callbacks
 class FakeModel:
-    """Just enough of tisph.model.Model for Simulation.run and the render callbacks: a real
+    """Just enough of tisph.engine.model.Model for Simulation.run and the render callbacks: a real
     ParticleState whose channel flow speeds up with time."""
 
     def __init__(self):
-        from tisph.fields.state import ParticleState
+        from tisph.engine.fields.state import ParticleState
 
         self.arrays = channel_particles(0.0)
         n = len(self.arrays["x"])
@@ -362,8 +362,8 @@ class FakeModel:
 
 def fake_scene():
     """A Scene with the channel's solids and the interface's defaults otherwise."""
+    from tisph.base.params import Param
     from tisph.cases.base import Scene
-    from tisph.params import Param
 
     class ChannelTest(Scene):
         name = "channel_test"
@@ -379,9 +379,9 @@ def fake_scene():
 
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
-    from tisph.render.live import render_callbacks
-    from tisph.runner import RunOptions
-    from tisph.simulation import Simulation
+    from tisph.app.runner import RunOptions
+    from tisph.engine.simulation import Simulation
+    from tisph.services.render.live import render_callbacks
 
     run = tmp_path_factory.mktemp("live")
     sim = Simulation(FakeModel(), 1.0)
@@ -393,7 +393,7 @@ def live_run(tmp_path_factory):
 
 
 def test_live_callbacks_write_movie_frames_final_and_panel(live_run):
-    from tisph.render.panel import panel_layout
+    from tisph.services.render.panel import panel_layout
 
     run, sim = live_run
     stats = json.loads((run / "render.json").read_text())
@@ -418,9 +418,9 @@ def test_live_callbacks_write_movie_frames_final_and_panel(live_run):
 
 
 def test_live_unknown_field_is_a_user_error(tmp_path):
-    from tisph.render.live import render_callbacks
-    from tisph.runner import RunOptions
-    from tisph.simulation import Simulation
+    from tisph.app.runner import RunOptions
+    from tisph.engine.simulation import Simulation
+    from tisph.services.render.live import render_callbacks
 
     sim = Simulation(FakeModel(), 1.0)
     with pytest.raises(UserError, match="unknown field"):
@@ -463,8 +463,8 @@ class _Checker(HTMLParser):
 def test_report_is_valid_html_with_existing_links(live_run):
     from urllib.parse import unquote
 
-    from tisph.render.movie import write_png
-    from tisph.render.report import write_report
+    from tisph.services.render.movie import write_png
+    from tisph.services.render.report import write_report
 
     run, sim = live_run
     write_png(run / "streamlines.png", np.zeros((10, 10, 3), np.uint8))
@@ -489,7 +489,7 @@ def test_report_is_valid_html_with_existing_links(live_run):
 
 # ------------------------------------------------------------------ tisph render
 def test_render_main_png_movie_panel(run_dir, tmp_path):
-    from tisph.render.cli import render_main
+    from tisph.app.render_command import render_main
 
     out = tmp_path / "out"
     assert render_main([str(run_dir), "--movie", "--panel", "--out", str(out),
@@ -530,7 +530,7 @@ def _empty_run(tmp_path):
     ("corrupt", "corrupt"),
 ])
 def test_render_main_bad_arguments_write_nothing(run_dir, tmp_path, case):
-    from tisph.render.cli import render_main
+    from tisph.app.render_command import render_main
 
     args, msg = case
     target = run_dir

@@ -1,15 +1,15 @@
-"""Particle shifting (``tisph/physics/shifting.py``): the Taylor correction moves the fields
+"""Particle shifting (``tisph/engine/physics/shifting.py``): the Taylor correction moves the fields
 with the particle, and the shift follows the concentration gradient."""
 
 import numpy as np
 import pytest
 
-from tisph.cases.base import lattice
-from tisph.fields.state import FLUID
-from tisph.model import Domain, Model, ModelSpec
-from tisph.physics.continuity import ContinuityEquation
-from tisph.physics.eos import TaitEOS
-from tisph.physics.shifting import ParticleShifting
+from tisph.engine.fields.state import FLUID
+from tisph.engine.model import Domain, Model, ModelSpec
+from tisph.engine.physics.continuity import ContinuityEquation
+from tisph.engine.physics.eos import TaitEOS
+from tisph.engine.physics.shifting import ParticleShifting
+from tisph.services.geometry.arrays import lattice
 
 N = 32
 

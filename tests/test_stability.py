@@ -4,10 +4,10 @@
 import numpy as np
 
 from tests.conftest import run_scene_inline
-from tisph.cases.bfs import BackwardFacingStep
+from tisph.cases.bfs.scene import BackwardFacingStep
 from tisph.cases.channel import Poiseuille
 from tisph.cases.taylor_green import TaylorGreen
-from tisph.fields.state import FLUID
+from tisph.engine.fields.state import FLUID
 
 
 def check_state(sim, band):

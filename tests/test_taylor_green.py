@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_scene_inline
+from tisph.base.errors import UserError
 from tisph.cases.taylor_green import TaylorGreen
-from tisph.errors import UserError
-from tisph.model import Model
-from tisph.physics.momentum import lattice_viscosity_factor
+from tisph.engine.model import Model
+from tisph.engine.physics.momentum import lattice_viscosity_factor
 
 SHORT = {"resolution": 32}
 T_END = 0.3

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from tisph.simulation import Simulation
+from tisph.engine.simulation import Simulation
 
 
 class SleepyModel:

@@ -1,13 +1,13 @@
 """The mixing-length closure (physics/turbulence.py) and the step's wall distances
-(cases/step_walls.py)."""
+(cases/bfs/walls.py)."""
 
 import numpy as np
 import taichi as ti
 
 from tests.test_physics import interior, lam_g, lattice_model
-from tisph.cases.step_walls import StepWalls
-from tisph.physics.continuity import ContinuityEquation
-from tisph.physics.turbulence import ESCUDIER_LAMBDA, KAPPA, MixingLengthViscosity
+from tisph.cases.bfs.walls import StepWalls
+from tisph.engine.physics.continuity import ContinuityEquation
+from tisph.engine.physics.turbulence import ESCUDIER_LAMBDA, KAPPA, MixingLengthViscosity
 
 
 @ti.data_oriented

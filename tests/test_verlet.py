@@ -1,4 +1,4 @@
-"""The one-sweep leapfrog (``integrator=verlet``, ``tisph/physics/verlet.py``): it meets the
+"""The one-sweep leapfrog (``integrator=verlet``, ``tisph/engine/physics/verlet.py``): it meets the
 same analytic targets as the two-sweep default, reads the previous level in its dissipative
 terms and refuses an unstable viscous dt. Momentum conservation (2D and 3D) and the exact
 resume are the engine's tests, run with both integrators (``test_physics.py``,
@@ -11,11 +11,11 @@ import pytest
 from tests.conftest import run_scene_inline
 from tests.test_physics import lattice_model
 from tests.test_reliability import tisph
+from tisph.base.errors import UserError
 from tisph.cases.channel import Poiseuille
 from tisph.cases.taylor_green import TaylorGreen
-from tisph.errors import UserError
-from tisph.model import Model
-from tisph.physics.momentum import ClearyViscosity
+from tisph.engine.model import Model
+from tisph.engine.physics.momentum import ClearyViscosity
 
 
 def test_verlet_taylor_green_meets_the_default_targets():

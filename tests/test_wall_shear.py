@@ -1,4 +1,4 @@
-"""The wall shear stress record (``tisph/analysis/wall_shear.py``): τ_w per wall column of
+"""The wall shear stress record (``tisph/cases/bfs/wall_shear.py``): τ_w per wall column of
 plane Poiseuille flow at steady state against the momentum balance, and the reattachment
 where a batch-averaged τ_w(x) turns positive."""
 
@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from tests.conftest import run_scene_inline
-from tisph.analysis.reattachment import instantaneous_reattachment
-from tisph.analysis.wall_shear import (
+from tisph.cases.bfs.reattachment import instantaneous_reattachment
+from tisph.cases.bfs.wall_shear import (
     WallShearAccumulator,
     fitted_zero,
     wall_shear_reattachment,
 )
 from tisph.cases.channel import Poiseuille
-from tisph.fields.state import WALL
+from tisph.engine.fields.state import WALL
 
 
 class _Clock:

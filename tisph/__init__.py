@@ -23,24 +23,25 @@ import sys as _sys
 # keep stdout for results (e.g. --explain JSON): no Taichi banner
 _os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 
-from . import runner as _runner  # noqa: E402  (light: no Taichi, no numpy)
-from ._version import __version__  # noqa: E402,F401
-from .api import run, scenes  # noqa: E402
-from .errors import InstabilityError, RunStopped, TooShortError, UserError  # noqa: E402
+from tisph.app import runner as _runner  # noqa: E402  (light: no Taichi, no numpy)
+from tisph.app.api import run, scenes  # noqa: E402
+from tisph.base.errors import InstabilityError, RunStopped, TooShortError, UserError  # noqa: E402
+from tisph.base.version import __version__  # noqa: E402,F401
 
-# ``tisph.run`` is the function; the module that holds the run sequence is tisph.runner,
+# ``tisph.run`` is the function; the module that holds the run sequence is tisph.app.runner,
 # importable under its former name tisph.run too
 _sys.modules.setdefault(__name__ + ".run", _runner)
 
 _LAZY = {
-    "RunResult": "runner", "RunOptions": "runner",
-    "Scene": "cases.base", "Param": "params",
-    "Model": "model", "ModelSpec": "model", "Domain": "model",
-    "Simulation": "simulation", "Callback": "simulation",
-    "IterationInterval": "simulation", "TimeInterval": "simulation",
-    "WallTimeInterval": "simulation",
-    "FLUID": "fields.state", "WALL": "fields.state", "INLET": "fields.state",
-    "OUTLET": "fields.state", "SPARE": "fields.state",
+    "RunResult": "app.runner", "RunOptions": "app.runner",
+    "Scene": "cases.base", "Param": "base.params", "OutputFolderError": "base.errors",
+    "Model": "engine.model", "ModelSpec": "engine.model", "Domain": "engine.model",
+    "Simulation": "engine.simulation", "Callback": "engine.simulation",
+    "IterationInterval": "engine.simulation", "TimeInterval": "engine.simulation",
+    "WallTimeInterval": "engine.simulation",
+    "FLUID": "engine.fields.kinds", "WALL": "engine.fields.kinds",
+    "INLET": "engine.fields.kinds", "OUTLET": "engine.fields.kinds",
+    "SPARE": "engine.fields.kinds",
 }
 
 __all__ = ["InstabilityError", "RunStopped", "TooShortError", "UserError", "__version__",

@@ -13,19 +13,19 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import UserError
+from tisph.base.errors import UserError
 
 ENTRY_POINT_GROUP = "tisph.scenes"
 
 
 def builtin_scenes() -> dict:
     """{name: Scene class} of the scenes shipped with tisph."""
-    from .bfs import BackwardFacingStep
-    from .bfs_laminar import LaminarBackwardFacingStep
-    from .cavity import LidDrivenCavity
-    from .channel import Couette, Poiseuille
-    from .dam_break import DamBreak
-    from .taylor_green import TaylorGreen
+    from tisph.cases.bfs.laminar import LaminarBackwardFacingStep
+    from tisph.cases.bfs.scene import BackwardFacingStep
+    from tisph.cases.cavity import LidDrivenCavity
+    from tisph.cases.channel import Couette, Poiseuille
+    from tisph.cases.dam_break import DamBreak
+    from tisph.cases.taylor_green import TaylorGreen
 
     return {c.name: c for c in (BackwardFacingStep, LaminarBackwardFacingStep, Poiseuille,
                                 Couette, TaylorGreen, LidDrivenCavity, DamBreak)}
@@ -36,7 +36,7 @@ def entry_point_scenes() -> tuple[dict, dict]:
     one that fails to load, or names no Scene subclass, is left out with its problem."""
     from importlib.metadata import entry_points
 
-    from .base import Scene
+    from tisph.cases.base import Scene
 
     found, problems = {}, {}
     for ep in entry_points(group=ENTRY_POINT_GROUP):
@@ -89,7 +89,7 @@ def load_scene_file(path) -> type:
     count); UserError if the file is missing, fails to import, or defines none or several."""
     import importlib.util
 
-    from .base import Scene
+    from tisph.cases.base import Scene
 
     path = Path(path)
     if not path.is_file():

@@ -1,23 +1,26 @@
 """What every scene shares: engine parameters, effect assembly from parameters, geometry
 helpers. A scene subclasses :class:`Scene`, adds its own parameters and builds a
-:class:`~tisph.model.ModelSpec`."""
+:class:`~tisph.engine.model.ModelSpec`."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from ..errors import UserError
-from ..model import INTEGRATORS, Domain, ModelSpec
-from ..params import Param, resolve
-from ..physics.continuity import ContinuityEquation
-from ..physics.density_diffusion import DensityDiffusion
-from ..physics.eos import TaitEOS
-from ..physics.momentum import BodyForce, ClearyViscosity, MorrisViscosity, PressureGradient
-from ..physics.shifting import ParticleShifting
-from ..physics.verlet import check_viscous_dt
-from ..physics.walls import GeneralisedWall, RepulsiveWall
+from tisph.base.errors import UserError
+from tisph.base.params import Param, resolve
+from tisph.engine.model import INTEGRATORS, Domain, ModelSpec
+from tisph.engine.physics.continuity import ContinuityEquation
+from tisph.engine.physics.density_diffusion import DensityDiffusion
+from tisph.engine.physics.eos import TaitEOS
+from tisph.engine.physics.momentum import (
+    BodyForce,
+    ClearyViscosity,
+    MorrisViscosity,
+    PressureGradient,
+)
+from tisph.engine.physics.shifting import ParticleShifting
+from tisph.engine.physics.verlet import check_viscous_dt
+from tisph.engine.physics.walls import GeneralisedWall, RepulsiveWall
 
 ENGINE_PARAMS: dict[str, Param] = {
     "kernel": Param("wendland", "smoothing kernel", "choice", ("wendland", "cubic")),
@@ -164,7 +167,7 @@ class Scene:
     def metrics(self, sim) -> dict:
         """Metrics at the end of the run. A metric the run is too short for may be None,
         with its reason under the key ``metrics_null`` ({metric: reason}); raise
-        :class:`~tisph.errors.TooShortError` when none can be computed."""
+        :class:`~tisph.base.errors.TooShortError` when none can be computed."""
         return {}
 
     def finish(self, sim, run_dir, watch=None) -> dict:
@@ -180,7 +183,7 @@ class Scene:
     def analyze(self, run_dir) -> dict:
         """``tisph analyze RUN_DIR``: the metrics recomputed from the run's saved output; by
         default :meth:`metrics_from_arrays` on the last snapshot."""
-        from ..io.snapshots import list_snapshots, read_snapshot
+        from tisph.services.io.snapshots import list_snapshots, read_snapshot
 
         snaps = list_snapshots(run_dir)
         if not snaps:
@@ -323,27 +326,6 @@ def parse_particle_count(text) -> int:
     if n < 100:
         raise UserError(f"particles {text}: too few particles (at least 100)", param="particles")
     return n
-
-
-# ------------------------------------------------------------------ geometry helpers
-def lattice(lo, hi, dx) -> np.ndarray:
-    """Cell-centred square lattice filling the box [lo, hi)."""
-    axes = [np.arange(lo[a] + 0.5 * dx, hi[a] - 1e-9 * dx, dx) for a in range(len(lo))]
-    grids = np.meshgrid(*axes, indexing="ij")
-    return np.stack([g.ravel() for g in grids], axis=1)
-
-
-def particle_arrays(x: np.ndarray, kind: np.ndarray, rho0: float, dx: float,
-                    v: np.ndarray | None = None) -> dict:
-    n, dim = x.shape
-    return {
-        "x": x.astype(np.float64),
-        "v": np.zeros((n, dim)) if v is None else v.astype(np.float64),
-        "rho": np.full(n, rho0),
-        "m": np.full(n, rho0 * dx ** dim),
-        "kind": kind.astype(np.int32),
-        "p": np.zeros(n),
-    }
 
 
 def as_domain(lo, hi, periodic) -> Domain:

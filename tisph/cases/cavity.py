@@ -46,12 +46,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import UserError
-from ..fields.state import FLUID, WALL
-from ..params import Param
-from ..physics.volume import VolumeConstraint
-from ..simulation import Callback, TimeInterval
-from .base import Scene, as_domain, lattice, particle_arrays
+from tisph.base.errors import UserError
+from tisph.base.params import Param
+from tisph.cases.base import Scene, as_domain
+from tisph.engine.fields.state import FLUID, WALL
+from tisph.engine.physics.volume import VolumeConstraint
+from tisph.engine.simulation import Callback, TimeInterval
+from tisph.services.geometry.arrays import lattice, particle_arrays
 
 # Ghia, Ghia & Shin 1982, Table I: u(y) on the vertical centre-line x = 0.5.
 GHIA_Y = np.array([1.0000, 0.9766, 0.9688, 0.9609, 0.9531, 0.8516, 0.7344, 0.6172, 0.5000,

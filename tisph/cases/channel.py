@@ -15,9 +15,10 @@ import math
 
 import numpy as np
 
-from ..fields.state import FLUID, WALL
-from ..params import Param
-from .base import Scene, as_domain, lattice, particle_arrays
+from tisph.base.params import Param
+from tisph.cases.base import Scene, as_domain
+from tisph.engine.fields.state import FLUID, WALL
+from tisph.services.geometry.arrays import lattice, particle_arrays
 
 
 class _Channel(Scene):

@@ -35,11 +35,12 @@ import math
 
 import numpy as np
 
-from ..errors import UserError
-from ..fields.state import FLUID, WALL
-from ..params import Param
-from ..simulation import Callback, IterationInterval
-from .base import Scene, as_domain, lattice, particle_arrays
+from tisph.base.errors import UserError
+from tisph.base.params import Param
+from tisph.cases.base import Scene, as_domain
+from tisph.engine.fields.state import FLUID, WALL
+from tisph.engine.simulation import Callback, IterationInterval
+from tisph.services.geometry.arrays import lattice, particle_arrays
 
 # Martin & Moyce 1952 (Phil. Trans. R. Soc. A 244:312), column width a = 1.125 in, height 2a:
 # surge front (T = t sqrt(2g/a), Z = z/a)  (docs/references.md)

@@ -50,17 +50,18 @@ import math
 
 import numpy as np
 
-from ..errors import UserError
-from ..fields.state import FLUID
-from ..params import Param
-from ..physics.continuity import ContinuityEquation
-from ..physics.density_diffusion import DensityDiffusion
-from ..physics.momentum import MorrisViscosity
-from ..physics.renormalised_viscosity import RenormalisedMorrisViscosity
-from ..physics.transport_velocity import SummationDensityEOS, TransportVelocity
-from ..physics.volume import VolumeConstraint
-from ..simulation import Callback, IterationInterval
-from .base import Scene, as_domain, lattice, particle_arrays
+from tisph.base.errors import UserError
+from tisph.base.params import Param
+from tisph.cases.base import Scene, as_domain
+from tisph.engine.fields.state import FLUID
+from tisph.engine.physics.continuity import ContinuityEquation
+from tisph.engine.physics.density_diffusion import DensityDiffusion
+from tisph.engine.physics.momentum import MorrisViscosity
+from tisph.engine.physics.renormalised_viscosity import RenormalisedMorrisViscosity
+from tisph.engine.physics.transport_velocity import SummationDensityEOS, TransportVelocity
+from tisph.engine.physics.volume import VolumeConstraint
+from tisph.engine.simulation import Callback, IterationInterval
+from tisph.services.geometry.arrays import lattice, particle_arrays
 
 
 class TaylorGreen(Scene):

@@ -1,0 +1,66 @@
+"""Tait equation of state, paper eq. 4–5."""
+
+
+import taichi as ti
+
+from tisph.engine.fields.state import FLUID, INLET, OUTLET
+from tisph.engine.physics.effect import Effect, ParticleUpdate
+
+
+@ti.data_oriented
+class TaitEOS(Effect):
+    """P = P0 [(ρ/ρ0)^γ − 1] + p_b (paper eq. 4) with γ P0/ρ0 = c_s² (eq. 5).
+
+    The paper sets c_s = 10 V (V the characteristic velocity), which keeps density variations
+    near 1 %. ``p_background`` (default 0, the paper's) is an optional constant added to the
+    pressure; a positive value suppresses the tensile instability where pressure would go
+    negative (used by Taylor–Green, where the mean pressure is zero).
+    """
+
+    name = "eos"
+    doc = "Tait equation of state (paper eq. 4-5)"
+
+    def __init__(self, rho0: float, c0: float, gamma: float = 7.0, p_background: float = 0.0):
+        if rho0 <= 0 or c0 <= 0 or gamma <= 0:
+            raise ValueError("rho0, c0 and gamma must be positive")
+        self.rho0 = float(rho0)
+        self.c0 = float(c0)
+        self.gamma = float(gamma)
+        self.b = self.c0 ** 2 * self.rho0 / self.gamma  # P0 of eq. 4
+        # γ = 7 (or any whole γ) as repeated multiplication instead of a call to pow (as
+        # exact; no measurable change in the EOS pass, which is mostly its loop's start)
+        self.integer_gamma = float(self.gamma).is_integer() and 1 <= self.gamma <= 16
+        self.p_background = float(p_background)
+
+    def setup(self, model) -> None:
+        self.state = model.state
+
+    @ti.func
+    def pressure(self, rho):
+        ratio = rho / self.rho0
+        power = 0.0
+        if ti.static(self.integer_gamma):
+            power = ratio ** ti.static(int(self.gamma))
+        else:
+            power = ratio ** self.gamma
+        return self.b * (power - 1.0) + self.p_background
+
+    @ti.func
+    def density(self, p):
+        """Inverse of eq. 4 (used for wall particles that receive a pressure)."""
+        base = ti.max((p - self.p_background) / self.b + 1.0, 1e-6)
+        return self.rho0 * base ** (1.0 / self.gamma)
+
+    @ti.func
+    def _update(self, i, dt):
+        k = self.state.kind[i]
+        if k == FLUID or k == INLET or k == OUTLET:
+            self.state.p[i] = self.pressure(self.state.rho[i])
+
+    def particle_updates(self):
+        return [ParticleUpdate("equation_of_state", "after_density", self._update,
+                               "p = P0[(rho/rho0)^7 - 1] (eq. 4)")]
+
+    def describe(self):
+        return {"name": self.name, "doc": self.doc, "rho0": self.rho0, "c0": self.c0,
+                "gamma": self.gamma, "P0": self.b, "p_background": self.p_background}

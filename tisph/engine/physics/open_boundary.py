@@ -1,0 +1,397 @@
+"""Inflow and outflow buffer zones along one axis, with a constant particle count.
+
+- Inflow buffer [x_in − L, x_in): particles of kind INLET move with the prescribed velocity
+  (their ``inlet_target_velocity`` × a start-up ramp) and hold the reference density ρ0, or
+  with ``inlet_density="fluid_mean"`` the time-filtered mean density of the fluid next to
+  the inlet (a zero-gradient pressure; see ``_follow_inlet_density``). (An
+  inflow density left to the continuity equation picks up the pressure of acoustic waves
+  that reach the inlet and carries it back into the domain: a feedback loop that made the
+  jet of the BFS blow up at Re = 500.) One that crosses x_in becomes FLUID,
+  and a parked SPARE particle takes its place at x − L with the same target velocity, so the
+  buffer's lattice columns are kept exactly (a conveyor).
+- Outflow buffer [x_out, x_out + L): a FLUID particle that crosses x_out becomes OUTLET; it
+  keeps the velocity it had (with the streamwise component held at least
+  ``min_outflow_speed``, so a particle caught in reversed flow at the exit still leaves).
+  While it still has fluid neighbours its velocity and density follow theirs (Shepard
+  averages: a zero-gradient outflow; ``outlet_density="reference"`` holds ρ0 instead, a
+  p = 0 pressure outlet); deeper in the buffer it keeps the last values, the streamwise speed
+  floored at ``min_outflow_speed`` so nothing stalls there.
+  Past x_out + L it is parked as SPARE.
+- A FLUID particle that drifts back upstream of x_in rejoins the inflow buffer.
+- Optional synthetic inflow turbulence (``inflow_turbulence`` = RMS intensity / U): random
+  Fourier modes convected with the flow are added to the buffer's velocity (see
+  ``_setup_modes``); without it the shear layer leaving the step starts laminar.
+- An optional sponge layer of length ``sponge_length`` ahead of x_out relaxes the fluid's
+  density towards ρ0 and its cross-stream velocity towards 0 at a rate growing as
+  ``sponge_rate`` (x − x_s)²/L². Without it, each row of particles that turns into outflow
+  buffer emits a small pressure pulse (its density and velocity stop evolving freely); the
+  pulses form a short acoustic wave that runs upstream through the jet and grows
+  (measured: BFS at Re = 500 blew up at t ≈ 1.2 without it).
+Fields keep their size; spare exhaustion is reported as an instability with a diagnosis.
+Counters of particles in and out give the mass fluxes. A recycled particle lands at the far
+end of the inflow buffer, a buffer length (≥ 1.2 supports) upstream of x_in, where fluid
+begins; it is in no list there. Its neighbour-list reference point moves with it and the
+list is told (``joined_since_build``): the list is rebuilt as soon as any particle has moved
+half the skin (0.075 supports), so the recycled one joins the lists while it is still more
+than a support from every fluid particle, without a rebuild forced at every recycling.
+"""
+
+import numpy as np
+import taichi as ti
+
+from tisph.base.errors import InstabilityError
+from tisph.engine.fields.state import FLUID, INLET, OUTLET, SPARE
+from tisph.engine.physics.effect import Effect, ParticleUpdate, Pass
+
+
+@ti.data_oriented
+class OpenBoundary(Effect):
+    name = "open_boundary"
+    doc = "inflow/outflow buffer zones with particle recycling"
+
+    def __init__(self, x_in: float, x_out: float, buffer_length: float, rho0: float,
+                 ramp_time: float = 0.0, min_outflow_speed: float = 0.0, axis: int = 0,
+                 park=None, outlet_density: str = "extrapolate", sponge_length: float = 0.0,
+                 sponge_rate: float = 0.0, inflow_turbulence: float = 0.0,
+                 turbulence_scales: tuple = (0.1, 1.0), u_ref: float = 1.0, seed: int = 0,
+                 modes: int = 24, wall_damping: float = 7.0, inlet_density: str = "reference",
+                 inlet_density_time: float = 1.0):
+        if not x_out > x_in:
+            raise ValueError("the outlet must lie downstream of the inlet")
+        if buffer_length <= 0:
+            raise ValueError("buffer length must be positive")
+        self.x_in = float(x_in)
+        self.x_out = float(x_out)
+        self.length = float(buffer_length)
+        self.rho0 = float(rho0)
+        self.ramp_time = float(ramp_time)
+        self.min_out = float(min_outflow_speed)
+        self.axis = int(axis)
+        self.park = park
+        if outlet_density not in ("extrapolate", "reference"):
+            raise ValueError("outlet_density must be extrapolate or reference")
+        self.outlet_density = outlet_density
+        if inlet_density not in ("reference", "fluid_mean"):
+            raise ValueError("inlet_density must be reference or fluid_mean")
+        if inlet_density_time <= 0:
+            raise ValueError("inlet_density_time must be positive")
+        self.inlet_density = inlet_density
+        self.inlet_tau = float(inlet_density_time)
+        self.sponge_length = float(sponge_length)
+        self.sponge_rate = float(sponge_rate)
+        if inflow_turbulence < 0:
+            raise ValueError("inflow turbulence intensity must be >= 0")
+        self.intensity = float(inflow_turbulence)
+        self.scales = tuple(float(c) for c in turbulence_scales)
+        self.u_ref = float(u_ref)
+        self.seed = int(seed)
+        self.wall_damping = float(wall_damping)
+        self.nmodes = int(modes) if self.intensity > 0 else 1
+        self.time = 0.0
+        self.total_in = 0
+        self.total_out = 0
+
+    def allocate(self, model) -> None:
+        st = model.state
+        self.target = st.add("inlet_target_velocity", (model.dim,), self.name,
+                             "prescribed velocity of inflow-buffer particles")
+        self.spare_list = ti.field(ti.i32, shape=st.n)
+        self.mode_k = ti.Vector.field(model.dim, ti.f32, shape=self.nmodes)
+        self.mode_dir = ti.Vector.field(model.dim, ti.f32, shape=self.nmodes)
+        self.mode_phase = ti.field(ti.f32, shape=self.nmodes)
+        self.mode_amp = ti.field(ti.f32, shape=self.nmodes)
+        self.counters = ti.field(ti.i32, shape=5)  # spares, used, in, out, shortage
+        self.inlet_rho = ti.field(model.state.dtype, shape=())
+        self.rho_in_filtered = ti.field(ti.f64, shape=())
+        self.slab_sum = ti.field(ti.f64, shape=2)  # density sum and count of the inlet slab
+
+    def setup(self, model) -> None:
+        self.state = model.state
+        self.nbrs = model.nbrs
+        self.kernel = model.kernel
+        self.eos = model.eos
+        self._setup_modes(model.dim)
+        self.slab = 2.0 * model.h
+        self._set_inlet_density(self.rho0)
+        if self.park is None:
+            self.park = list(model.spec.domain.lo)
+
+    def _setup_modes(self, dim: int) -> None:
+        """Random Fourier modes of synthetic inflow turbulence (Kraichnan 1970; Smirnov et al.
+        2001 in its simplest form): u' = Σ_n a_n d_n cos(k_n · (x − U t e_x) + φ_n) with d_n ⟂
+        k_n, so u' is divergence-free and frozen in a frame moving at U (Taylor). Wavelengths
+        are log-spaced between the two ``turbulence_scales`` (fractions of the channel), the
+        amplitudes equal, scaled so that the RMS of each component is ``inflow_turbulence`` × U."""
+        import numpy as np
+
+        rng = np.random.default_rng(self.seed + 7919)
+        n = self.nmodes
+        lam = np.exp(rng.uniform(np.log(self.scales[0]), np.log(self.scales[1]), n))
+        k = np.zeros((n, dim))
+        d = np.zeros((n, dim))
+        for m in range(n):
+            if dim == 2:
+                th = rng.uniform(0, 2 * np.pi)
+                kh = np.array([np.cos(th), np.sin(th)])
+                dh = np.array([-kh[1], kh[0]])
+            else:
+                kh = rng.normal(size=3)
+                kh /= np.linalg.norm(kh)
+                dh = np.cross(kh, rng.normal(size=3))
+                dh /= np.linalg.norm(dh)
+            k[m] = 2 * np.pi / lam[m] * kh
+            d[m] = dh
+        # each mode contributes a_n²/2 · d_c² to a component's variance; Σ d_c² ≈ n/dim
+        amp = self.intensity * self.u_ref * np.sqrt(2.0 * dim / n) if self.intensity > 0 else 0.0
+        self.mode_k.from_numpy(k.astype(np.float32))
+        self.mode_dir.from_numpy(d.astype(np.float32))
+        self.mode_phase.from_numpy(rng.uniform(0, 2 * np.pi, n).astype(np.float32))
+        self.mode_amp.from_numpy(np.full(n, amp, np.float32))
+
+    @ti.func
+    def fluctuation(self, x, t):
+        u = ti.Vector.zero(float, self.state.dim)
+        xc = x
+        xc[self.axis] -= self.u_ref * t
+        for m in range(self.nmodes):
+            arg = self.mode_k[m].dot(ti.cast(xc, ti.f32)) + self.mode_phase[m]
+            u += ti.cast(self.mode_amp[m] * ti.cos(arg) * self.mode_dir[m], float)
+        return u
+
+    @ti.func
+    def _outflow(self, dt, ramp, t):
+        s = self.state
+        ax = ti.static(self.axis)
+        for c in range(5):
+            self.counters[c] = 0
+        # the buffers' moves, folded into the list's displacement test after the drift's
+        md = self.nbrs.max_disp[None]
+        sd = 0.0
+        for i in range(s.n):
+            k = s.kind[i]
+            if k == INLET:
+                v = self.target[i] * ramp
+                if ti.static(self.intensity > 0):
+                    # damped to zero at the walls: (|u_target|/U)^n, linear in the wall
+                    # distance for a 1/n power-law profile
+                    damp = (self.target[i].norm() / self.u_ref) ** self.wall_damping
+                    v += self.fluctuation(s.x[i], t) * damp
+                s.v[i] = v
+                # buffer particles advance along the axis only: they keep their lattice rows
+                # (a cross-stream fluctuation would carry them into the walls); they take
+                # the full fluctuating velocity into the domain
+                x = s.x[i]
+                x[ax] += dt * v[ax]
+                s.x[i] = x
+                s.rho[i] = self.inlet_rho[None]
+                ti.atomic_max(md, self.nbrs.displacement(i, x))
+                ti.atomic_max(sd, ti.abs(dt * v[ax]))
+            elif k == OUTLET:
+                step = dt * s.v[i]
+                s.x[i] += step
+                ti.atomic_max(sd, step.norm())
+                if s.x[i][ax] < self.x_out + self.length:
+                    ti.atomic_max(md, self.nbrs.displacement(i, s.x[i]))
+                else:
+                    s.kind[i] = SPARE
+                    s.x[i] = ti.Vector(self.park, dt=float)
+                    self.nbrs.x_ref[i] = s.x[i]
+                    s.v[i] = ti.Vector.zero(float, s.dim)
+                    s.acc[i] = ti.Vector.zero(float, s.dim)
+                    s.rho[i] = self.rho0
+                    s.drho[i] = 0.0
+                    ti.atomic_add(self.counters[3], 1)
+            elif k == FLUID:
+                if s.x[i][ax] >= self.x_out:
+                    s.kind[i] = OUTLET
+                    if ti.static(self.outlet_density == "reference"):
+                        s.rho[i] = self.rho0
+                    s.drho[i] = 0.0
+                    s.acc[i] = ti.Vector.zero(float, s.dim)
+                elif s.x[i][ax] < self.x_in:
+                    s.kind[i] = INLET
+                    self.target[i] = s.v[i]
+        self.nbrs.max_disp[None] = md
+        self.nbrs.step_disp[None] += sd
+
+    @ti.func
+    def _inlet_slab_mean(self):
+        # serial, like the volume sum: the same order on every run (bit-reproducible)
+        s = self.state
+        ax = ti.static(self.axis)
+        self.slab_sum[0] = 0.0
+        self.slab_sum[1] = 0.0
+        ti.loop_config(serialize=True)
+        for i in range(s.n):
+            if s.kind[i] == FLUID and s.x[i][ax] < self.x_in + self.slab:
+                self.slab_sum[0] += ti.cast(s.rho[i], ti.f64)
+                self.slab_sum[1] += 1.0
+
+    @ti.func
+    def _collect_spares(self):
+        # serial (like the binning scatter): the same spare goes to the same inflow particle
+        # on every run, so runs and resumed runs are bit-reproducible
+        ti.loop_config(serialize=True)
+        for i in range(self.state.n):
+            if self.state.kind[i] == SPARE:
+                slot = ti.atomic_add(self.counters[0], 1)
+                self.spare_list[slot] = i
+
+    @ti.func
+    def _inflow(self):
+        s = self.state
+        ax = ti.static(self.axis)
+        ti.loop_config(serialize=True)
+        for i in range(s.n):
+            if s.kind[i] == INLET and s.x[i][ax] >= self.x_in:
+                slot = ti.atomic_add(self.counters[1], 1)
+                if slot < self.counters[0]:
+                    j = self.spare_list[slot]
+                    x = s.x[i]
+                    x[ax] -= self.length
+                    s.x[j] = x
+                    self.nbrs.x_ref[j] = x
+                    s.v[j] = s.v[i]
+                    self.target[j] = self.target[i]
+                    s.rho[j] = s.rho[i]
+                    s.p[j] = s.p[i]
+                    s.m[j] = s.m[i]
+                    s.drho[j] = 0.0
+                    s.acc[j] = ti.Vector.zero(float, s.dim)
+                    s.kind[j] = INLET
+                    s.kind[i] = FLUID
+                    ti.atomic_add(self.counters[2], 1)
+                else:
+                    ti.atomic_add(self.counters[4], 1)
+
+    @ti.kernel
+    def _outflow_velocity(self):
+        self._outflow_velocity_body(0.0)
+
+    @ti.func
+    def _outflow_velocity_body(self, dt):
+        s = self.state
+        ax = ti.static(self.axis)
+        for i in range(s.n):
+            if s.kind[i] == OUTLET:
+                sw = 0.0
+                sr = 0.0
+                sv = ti.Vector.zero(float, s.dim)
+                for n in range(self.nbrs.nbr_count[i]):
+                    j = self.nbrs.nbr[i, n]
+                    if s.kind[j] == FLUID:
+                        w = self.kernel.w(self.nbrs.delta(s.x[i], s.x[j]).norm())
+                        sw += w
+                        sv += w * s.v[j]
+                        sr += w * s.rho[j]
+                v = s.v[i]
+                if sw > 0.0:
+                    v = sv / sw
+                    if ti.static(self.outlet_density == "extrapolate"):
+                        s.rho[i] = sr / sw
+                        s.p[i] = self.eos.pressure(s.rho[i])
+                else:
+                    v[ax] = ti.max(v[ax], self.min_out)
+                s.v[i] = v
+
+    @ti.func
+    def _sponge(self, i, dt):
+        s = self.state
+        ax = ti.static(self.axis)
+        x0 = self.x_out - self.sponge_length
+        if s.kind[i] == FLUID and s.x[i][ax] > x0:
+            q = (s.x[i][ax] - x0) / self.sponge_length
+            f = 1.0 - ti.exp(-self.sponge_rate * q * q * dt)
+            s.rho[i] += f * (self.rho0 - s.rho[i])
+            v = s.v[i]
+            for a in ti.static(range(s.dim)):
+                if a != ax:
+                    v[a] -= f * v[a]
+            s.v[i] = v
+
+    @ti.func
+    def _follow_inlet_density(self, follow):
+        """``inlet_density="fluid_mean"``: the buffer's density relaxes, over
+        ``inlet_density_time``, to the mean density of the fluid within 2h of the inlet: a
+        zero-gradient pressure at a velocity inlet, as a finite-volume solver sets it. A
+        buffer held at ρ0 (p = 0) contradicts the viscous pressure drop of a laminar channel,
+        which at Re_D = 100 raises the inlet pressure to about 0.8 ρ0 U²; the jump pushed the
+        slow fluid next to the walls back into the buffer and through the inlet walls
+        (measured: laminar BFS, 20 across, t ≈ 3). The time filter keeps the acoustic noise
+        that reaches the inlet out of the buffer (the feedback described above). ``follow``
+        is the filter's weight this step, min(1, Δt/τ); the filtered density is kept in
+        double precision."""
+        self._inlet_slab_mean()
+        if self.slab_sum[1] > 0:
+            mean = self.slab_sum[0] / self.slab_sum[1]
+            self.rho_in_filtered[None] += (mean - self.rho_in_filtered[None]) * follow
+            self.inlet_rho[None] = ti.cast(self.rho_in_filtered[None], float)
+
+    @ti.kernel
+    def _conveyor(self, dt: float, ramp: float, t: float, follow: ti.f64):
+        """The buffers' whole step in one launch: the inlet density, then the moves and
+        kind changes (parallel), then the spares' refill of the inflow buffer (serial)."""
+        if ti.static(self.inlet_density == "fluid_mean"):
+            self._follow_inlet_density(follow)
+        self._outflow(dt, ramp, t)
+        self._collect_spares()
+        self._inflow()
+
+    @property
+    def rho_in(self) -> float:
+        """The inflow buffer's density (ρ0, or the filtered fluid mean)."""
+        return float(self.rho_in_filtered[None])
+
+    def _step(self, model, dt) -> None:
+        self.time += dt
+        ramp = 1.0 if self.ramp_time <= 0 else min(1.0, self.time / self.ramp_time)
+        self._conveyor(dt, ramp, self.time, min(1.0, dt / self.inlet_tau))
+        # element reads, not to_numpy() (0.19 ms, this runs every step)
+        c = self.counters
+        self.total_in += int(c[2])
+        self.total_out += int(c[3])
+        if int(c[2]):  # the refilled spares are in no list near the inflow buffer's far end
+            self.nbrs.joined_since_build = True
+        if int(c[4]):
+            raise InstabilityError(
+                f"open boundary: no spare particle left for {int(c[4])} inflow particles "
+                f"(had {int(c[0])}); the domain is accumulating mass — check the outlet or "
+                "raise spare_fraction", {"check": "spare_exhaustion", "count": int(c[4])})
+
+    def passes(self):
+        return [Pass("open_boundaries", "post_drift", self._step,
+                     "move buffers; inlet->fluid (+ refill from spares), fluid->outlet, "
+                     "outlet->spare", tracks_displacement=True),
+                Pass("outflow_velocity", "post_rates", lambda model, dt: self._outflow_velocity(),
+                     "outflow-buffer velocity = Shepard average of fluid neighbours",
+                     body=self._outflow_velocity_body)]
+
+    def particle_updates(self):
+        if not (self.sponge_length > 0 and self.sponge_rate > 0):
+            return []
+        return [ParticleUpdate("outlet_sponge", "after_kick", self._sponge,
+                               "relax rho to rho0 and cross-stream velocity to 0 before the "
+                               "outlet")]
+
+    def state_dict(self) -> dict:
+        return {"time": self.time, "total_in": self.total_in, "total_out": self.total_out,
+                "inlet_rho": self.rho_in}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.time = float(d["time"])
+        self.total_in = int(d["total_in"])
+        self.total_out = int(d["total_out"])
+        self._set_inlet_density(float(d.get("inlet_rho", self.rho0)))
+
+    def _set_inlet_density(self, rho: float) -> None:
+        self.rho_in_filtered[None] = rho
+        self.inlet_rho[None] = rho
+
+    def describe(self):
+        return {"name": self.name, "doc": self.doc, "x_in": self.x_in, "x_out": self.x_out,
+                "buffer_length": self.length, "ramp_time": self.ramp_time,
+                "min_outflow_speed": self.min_out, "inlet_density": self.inlet_density}
+
+
+def kinds_count(kind: np.ndarray) -> dict:
+    return {int(k): int(c) for k, c in zip(*np.unique(kind, return_counts=True))}

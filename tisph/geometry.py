@@ -1,0 +1,22 @@
+"""The public name of the case-geometry service, :mod:`tisph.services.geometry`: shapes, lattice
+fills, wall layers with their normals, and the :class:`Layout` that gathers them into a
+scene's particle arrays (``from tisph.geometry import Box, Layout, fill``). Plain numpy: no
+Taichi."""
+
+from tisph.services.geometry import (  # noqa: F401
+    FACES,
+    Ball,
+    Box,
+    Layout,
+    Mesh,
+    Polygon,
+    Shape,
+    Walls,
+    __all__,
+    channel_walls,
+    fill,
+    nodes,
+    tank_walls,
+    walls_around,
+    walls_inside,
+)

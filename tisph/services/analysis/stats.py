@@ -1,0 +1,200 @@
+"""Is a probe's time history statistically steady, and from when should averaging start?
+
+Ting et al. (2006, Sec. 6) monitored "time histories of x-velocity at different locations in the
+recirculation zone. Once the time histories show a statistically steady behaviour, time averaging
+was performed over several seconds of simulation time." This module makes that judgement
+explicit and repeatable; the criterion is documented in :func:`statistically_steady`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["batch_means_interval", "mser_truncation", "statistically_steady"]
+
+#: number of sub-batches each comparison window is cut into to estimate sampling errors
+N_SUB = 10
+
+
+def mser_truncation(signal, batch: int = 5) -> tuple[int, bool]:
+    """MSER-m truncation point of an initial transient (White 1997, "An effective truncation
+    heuristic for bias reduction in simulation output", Simulation 69:323; m = ``batch``).
+
+    The signal is reduced to means z_k of consecutive batches of ``batch`` samples (the last
+    incomplete batch dropped); for each candidate d (in batches) the statistic
+    ``MSER(d) = sum_{k>=d} (z_k - mean(z_{d:}))^2 / (K - d)^2`` is evaluated for
+    d = 0 .. K // 2 and the minimiser chosen. The heuristic balances the bias of keeping transient
+    samples against the variance of keeping fewer samples.
+
+    Returns
+    -------
+    (sample index of the truncation point, at_limit) -- ``at_limit`` is True when the minimum is
+    at the end of the search range (d = K // 2): the transient may then not be over.
+    """
+    x = np.asarray(signal, dtype=float).ravel()
+    k = x.size // batch
+    if k < 4:
+        raise ValueError(f"need at least {4 * batch} samples for MSER-{batch}")
+    z = x[: k * batch].reshape(k, batch).mean(axis=1)
+    # suffix sums: s1[d] = sum z[d:], s2[d] = sum z[d:]^2
+    s1 = np.cumsum(z[::-1])[::-1]
+    s2 = np.cumsum((z * z)[::-1])[::-1]
+    m = k - np.arange(k)
+    ss = np.maximum(s2 - s1 * s1 / m, 0.0)
+    dmax = k // 2
+    stat = ss[: dmax + 1] / m[: dmax + 1] ** 2
+    d = int(np.argmin(stat))
+    return d * batch, d == dmax
+
+
+def _window_stats(x: np.ndarray) -> tuple[float, float, float, float]:
+    """mean, std, and their standard errors from N_SUB contiguous sub-batches."""
+    b = x.size // N_SUB
+    sub = x[x.size - b * N_SUB :].reshape(N_SUB, b)
+    bm = sub.mean(axis=1)
+    bs = sub.std(axis=1, ddof=1) if b > 1 else np.zeros(N_SUB)
+    se_m = float(np.std(bm, ddof=1) / math.sqrt(N_SUB))
+    se_s = float(np.std(bs, ddof=1) / math.sqrt(N_SUB))
+    return float(x.mean()), float(x.std(ddof=1)), se_m, se_s
+
+
+def statistically_steady(
+    t, signal, window: float | None = None, tol: float = 0.05, *, z: float = 2.0
+) -> dict:
+    """Decide whether a probe signal has become statistically steady.
+
+    Criterion. Take the last two adjacent windows of duration ``window`` (default: a quarter of
+    the record, so the two cover its second half): A = (t_end - 2W, t_end - W], B = (t_end - W,
+    t_end]. The signal's scale is its RMS over A and B together, ``S = sqrt(mean^2 + var)``
+    (so a probe whose mean is near zero, as in the recirculation zone, is judged against its
+    fluctuations). The record is steady when both
+
+    * the mean has not drifted: ``|mean_B - mean_A| <= tol * S + z * sqrt(se_mA^2 + se_mB^2)``;
+    * the spread has not changed: ``|std_B - std_A| <= tol * S + z * sqrt(se_sA^2 + se_sB^2)``;
+
+    where the standard errors come from the scatter of the means (standard deviations) of
+    ten contiguous sub-batches of each window, which accounts roughly for autocorrelation shorter
+    than a sub-batch. The z-terms keep sampling noise of a short record from being called a
+    drift; ``tol`` is the drift, relative to the signal's scale, that is tolerated regardless.
+
+    Suggested averaging start: the MSER-5 truncation point of the whole record
+    (:func:`mser_truncation`, White 1997), returned as a time. Samples are treated as equally
+    spaced for that heuristic.
+
+    Parameters
+    ----------
+    t, signal : (n,) sample times (increasing) and values.
+    window : comparison window duration; default (t_end - t_0) / 4.
+    tol : tolerated relative drift of mean and standard deviation.
+    z : multiple of the sampling standard error that is also tolerated.
+
+    Returns
+    -------
+    dict with ``steady`` (bool), ``t_start`` (suggested averaging start time), ``start_at_limit``
+    (the MSER minimum sits at half the record: transient possibly not over), ``window``,
+    ``scale``, ``mean_a``, ``mean_b``, ``std_a``, ``std_b``, ``mean_drift``, ``mean_allowed``,
+    ``std_drift``, ``std_allowed`` and ``criterion`` (a one-line statement of the test).
+    """
+    t = np.asarray(t, dtype=float).ravel()
+    x = np.asarray(signal, dtype=float).ravel()
+    if t.shape != x.shape:
+        raise ValueError(f"t {t.shape} and signal {x.shape} differ in length")
+    keep = np.isfinite(t) & np.isfinite(x)
+    t, x = t[keep], x[keep]
+    if t.size < 2 or not np.all(np.diff(t) > 0):
+        raise ValueError("t must be increasing with at least 2 finite samples")
+    w = (t[-1] - t[0]) / 4.0 if window is None else float(window)
+    if not w > 0:
+        raise ValueError("window must be positive")
+    in_b = t > t[-1] - w
+    in_a = (t > t[-1] - 2 * w) & ~in_b
+    if in_a.sum() < 2 * N_SUB or in_b.sum() < 2 * N_SUB:
+        raise ValueError(
+            f"each comparison window needs at least {2 * N_SUB} samples "
+            f"(got {int(in_a.sum())} and {int(in_b.sum())})"
+        )
+    ma, sa, se_ma, se_sa = _window_stats(x[in_a])
+    mb, sb, se_mb, se_sb = _window_stats(x[in_b])
+    both = x[in_a | in_b]
+    scale = float(math.sqrt(both.mean() ** 2 + both.var()))
+    mean_allowed = tol * scale + z * math.hypot(se_ma, se_mb)
+    std_allowed = tol * scale + z * math.hypot(se_sa, se_sb)
+    mean_drift = abs(mb - ma)
+    std_drift = abs(sb - sa)
+    steady = bool(mean_drift <= mean_allowed and std_drift <= std_allowed)
+    i0, at_limit = mser_truncation(x, 5)
+    return {
+        "steady": steady,
+        "t_start": float(t[i0]),
+        "start_at_limit": bool(at_limit),
+        "window": w,
+        "scale": scale,
+        "mean_a": ma,
+        "mean_b": mb,
+        "std_a": sa,
+        "std_b": sb,
+        "mean_drift": mean_drift,
+        "mean_allowed": mean_allowed,
+        "std_drift": std_drift,
+        "std_allowed": std_allowed,
+        "criterion": (
+            f"last two windows of {w:g}: |d mean| and |d std| each <= {tol:g} x RMS "
+            f"+ {z:g} x standard error (10 sub-batches per window)"
+        ),
+    }
+
+
+def batch_means_interval(series, n_batches: int = 10, confidence: float = 0.95) -> dict:
+    """Confidence interval of the mean of a correlated series by the method of batch means.
+
+    The series (NaN entries dropped and counted) is cut into ``n_batches`` contiguous batches of
+    equal length b = n // n_batches; the first n - b * n_batches samples (the oldest) are
+    discarded. With batch means m_k, the estimate is their average and the half-width is
+    ``t_{(1+confidence)/2, n_batches-1} * s_m / sqrt(n_batches)``, s_m the sample standard
+    deviation of the m_k (Student t, n_batches - 1 degrees of freedom). The interval is exact for
+    iid normal data and asymptotically valid for a stationary series once the batches are much
+    longer than its correlation time (the batch-means method as in Law & Kelton, Simulation
+    Modeling and Analysis, ch. 9, output analysis of a single system).
+
+    Returns
+    -------
+    dict with ``mean``, ``half_width``, ``low``, ``high``, ``confidence``, ``n_batches``,
+    ``batch_size``, ``n_samples`` (used), ``n_nan`` (dropped), ``min`` and ``max`` (of all finite
+    values of the series) and ``batch_means`` (list).
+    """
+    from scipy import stats as sps
+
+    x = np.asarray(series, dtype=float).ravel()
+    fin = np.isfinite(x)
+    n_nan = int((~fin).sum())
+    x = x[fin]
+    n_batches = int(n_batches)
+    if n_batches < 2:
+        raise ValueError("n_batches must be at least 2")
+    if not 0 < confidence < 1:
+        raise ValueError("confidence must lie in (0, 1)")
+    b = x.size // n_batches
+    if b < 1:
+        raise ValueError(f"{x.size} finite samples cannot fill {n_batches} batches")
+    used = x[x.size - b * n_batches :]
+    m = used.reshape(n_batches, b).mean(axis=1)
+    s = float(np.std(m, ddof=1))
+    t = float(sps.t.ppf(0.5 * (1.0 + confidence), n_batches - 1))
+    half = t * s / math.sqrt(n_batches)
+    mean = float(m.mean())
+    return {
+        "mean": mean,
+        "half_width": half,
+        "low": mean - half,
+        "high": mean + half,
+        "confidence": float(confidence),
+        "n_batches": n_batches,
+        "batch_size": int(b),
+        "n_samples": int(used.size),
+        "n_nan": n_nan,
+        "min": float(x.min()),
+        "max": float(x.max()),
+        "batch_means": m.tolist(),
+    }

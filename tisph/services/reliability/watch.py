@@ -1,0 +1,201 @@
+"""The instability watch: cheap Taichi reductions every K steps; on a trip, stop with a
+diagnosis (which check, which particle, where, its neighbours' values, the dt criteria).
+
+Checks: any NaN/Inf in x, v, ρ, p; |ρ/ρ0 − 1| above the scene's ``density_band``; a fluid
+particle more than half a spacing inside a solid box (past the first row of wall particles)
+or outside the scene's fluid region; Δt below 1e-3 of its first
+value; kinetic energy above ``energy_growth`` × its running maximum for a scene without an
+energy source... (scenes with a source set ``energy_source = True``)."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import taichi as ti
+
+from tisph.base.errors import InstabilityError
+from tisph.engine.fields.state import FLUID, SPARE
+from tisph.services.io.atomic import write_json
+
+CHECKS = ("non_finite", "density_band", "inside_solid", "outside_domain")
+NCHECKS = len(CHECKS)
+
+
+@ti.data_oriented
+class _Reductions:
+    def __init__(self, model, solids, region, margin: float = 0.0):
+        """``margin``: how far inside a solid box (or outside the region) a particle must be
+        to count; half a particle spacing puts the line on the first wall-particle row."""
+        self.state = model.state
+        self.rho0 = model.eos.rho0
+        nb = max(1, len(solids))
+        dim = model.dim
+        self.nsolids = len(solids)
+        self.solid_lo = ti.Vector.field(dim, ti.f64, shape=nb)
+        self.solid_hi = ti.Vector.field(dim, ti.f64, shape=nb)
+        for k, (lo, hi) in enumerate(solids):
+            self.solid_lo[k] = [float(c) + margin for c in lo]
+            self.solid_hi[k] = [float(c) - margin for c in hi]
+        self.has_region = region is not None
+        lo, hi = region if region is not None else ([-1e30] * dim, [1e30] * dim)
+        self.region_lo = [float(c) - margin for c in lo]
+        self.region_hi = [float(c) + margin for c in hi]
+        self.count = ti.field(ti.i32, shape=len(CHECKS))
+        self.first = ti.field(ti.i32, shape=len(CHECKS))
+        self.max_dev = ti.field(ti.f64, shape=())
+        self.energy = ti.field(ti.f64, shape=())
+
+    @ti.kernel
+    def run(self, band: float):
+        s = self.state
+        for c in range(NCHECKS):
+            self.count[c] = 0
+            self.first[c] = s.n
+        self.max_dev[None] = 0.0
+        self.energy[None] = 0.0
+        for i in range(s.n):
+            k = s.kind[i]
+            if k != SPARE:
+                finite = not (ti.math.isinf(s.rho[i]) or ti.math.isnan(s.rho[i])
+                              or ti.math.isinf(s.p[i]) or ti.math.isnan(s.p[i]))
+                for a in ti.static(range(s.dim)):
+                    for q in ti.static([s.x, s.v]):
+                        if ti.math.isnan(q[i][a]) or ti.math.isinf(q[i][a]):
+                            finite = False
+                if not finite:
+                    ti.atomic_add(self.count[0], 1)
+                    ti.atomic_min(self.first[0], i)
+            if k == FLUID:
+                dev = ti.abs(ti.cast(s.rho[i], ti.f64) / self.rho0 - 1.0)
+                ti.atomic_max(self.max_dev[None], dev)
+                if dev > band:
+                    ti.atomic_add(self.count[1], 1)
+                    ti.atomic_min(self.first[1], i)
+                x = ti.cast(s.x[i], ti.f64)
+                for b in range(self.nsolids):
+                    inside = True
+                    for a in ti.static(range(s.dim)):
+                        if x[a] <= self.solid_lo[b][a] or x[a] >= self.solid_hi[b][a]:
+                            inside = False
+                    if inside:
+                        ti.atomic_add(self.count[2], 1)
+                        ti.atomic_min(self.first[2], i)
+                if ti.static(self.has_region):
+                    out = False
+                    for a in ti.static(range(s.dim)):
+                        if x[a] < self.region_lo[a] or x[a] > self.region_hi[a]:
+                            out = True
+                    if out:
+                        ti.atomic_add(self.count[3], 1)
+                        ti.atomic_min(self.first[3], i)
+                self.energy[None] += 0.5 * s.m[i] * s.v[i].dot(s.v[i])
+
+
+CAUSES = {
+    "non_finite": ("NaN/Inf in the particle state", "reduce --set cfl (and keep dt_limiter=on)"
+                   " or raise the resolution"),
+    "density_band": ("density left the band |rho/rho0 - 1| <= {band}",
+                     "raise --set cs_factor (compressibility), lower --set cfl, or enable "
+                     "--set density_diffusion=on"),
+    "inside_solid": ("a fluid particle went through a wall",
+                     "raise --set wall_layers or lower --set cfl"),
+    "outside_domain": ("a fluid particle left the domain",
+                       "lower --set cfl or check the open boundaries/body force"),
+    "dt_collapse": ("the time step collapsed below 1e-3 of its first value",
+                    "the flow is blowing up: lower --set cfl or raise the resolution"),
+    "energy_growth": ("kinetic energy grew without a source",
+                      "lower --set cfl, raise cs_factor or enable density_diffusion"),
+}
+
+
+class InstabilityWatch:
+    def __init__(self, model, scene, run_dir=None, energy_growth: float = 10.0):
+        self.model = model
+        self.scene = scene
+        self.run_dir = Path(run_dir) if run_dir is not None else None
+        self.red = _Reductions(model, scene.solids(), scene.fluid_region(), 0.5 * model.dx)
+        self.band = float(scene.params.get("density_band", 0.05))
+        self.energy_source = scene.energy_source
+        self.energy_growth = energy_growth
+        self.e_max = None
+        self.dt0 = None
+        self.max_density_variation = 0.0
+        self.__name__ = "instability_watch"
+
+    def __call__(self, sim) -> None:
+        self.red.run(self.band)
+        counts = self.red.count.to_numpy()
+        self.max_density_variation = max(self.max_density_variation,
+                                         float(self.red.max_dev[None]))
+        if self.dt0 is None:
+            self.dt0 = sim.dt
+        for c, name in enumerate(CHECKS):
+            if counts[c]:
+                self.trip(sim, name, int(self.red.first.to_numpy()[c]), int(counts[c]))
+        if sim.dt is not None and self.dt0 and sim.dt < 1e-3 * self.dt0:
+            self.trip(sim, "dt_collapse", None, 1)
+        e = float(self.red.energy[None])
+        if not math.isfinite(e):
+            self.trip(sim, "non_finite", None, 1)
+        if not self.energy_source:
+            if self.e_max is None:
+                self.e_max = e
+            elif e > self.energy_growth * max(self.e_max, 1e-300):
+                self.trip(sim, "energy_growth", None, 1)
+            self.e_max = max(self.e_max, e)
+
+    def trip(self, sim, check: str, index, count: int):
+        st = self.model.state
+        diag = {"check": check, "count": count, "step": sim.iteration, "time": sim.time,
+                "dt": sim.dt, "dt_criteria": self.model.limiter.last,
+                "density_band": self.band}
+        if index is not None and 0 <= index < st.n:
+            arr = {k: st.fields[k].to_numpy() for k in ("x", "v", "rho", "p", "kind", "pid")}
+            diag["particle"] = {k: arr[k][index].tolist() for k in arr}
+            cnt = int(self.model.nbrs.nbr_count.to_numpy()[index])
+            nb = self.model.nbrs.nbr.to_numpy()[index, :cnt]
+            diag["neighbours"] = [{k: arr[k][j].tolist() for k in ("x", "v", "rho", "p",
+                                                                   "kind")} for j in nb[:16]]
+        what, knob = CAUSES[check]
+        what = what.format(band=self.band)
+        if check == "inside_solid":
+            knob = wall_crossing_remedy(self.model, knob)
+        where = ""
+        if "particle" in diag:
+            where = " at x=" + ",".join(f"{c:.4g}" for c in diag["particle"]["x"])
+        limited = self.model.limiter.last.get("limited_by")
+        msg = (f"unstable at step {sim.iteration}, t={sim.time:.5g}: {what} ({count} "
+               f"particles{where}; dt={sim.dt:.3g} limited by {limited}); {knob}")
+        raise InstabilityError(msg, _finite(diag))
+
+
+def wall_crossing_remedy(model, knob: str) -> str:
+    """The mends for a particle through a wall that apply to this model: the generalised
+    wall in place of the repulsive one, and shifting along the walls only where the shift
+    also has a wall-normal part (which pushed particles through the walls of the laminar
+    step, ``docs/results.md`` §3)."""
+    extra = []
+    if model.wall.name != "generalised_wall":
+        extra.append("use --set wall=generalised")
+    shifting = next((e for e in model.effects if e.name == "shifting"), None)
+    if shifting is not None and not shifting.along_walls:
+        extra.append("shift along the walls only (--set shifting_walls=along)")
+    return ", ".join(extra + [knob])
+
+
+def _finite(obj):
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    return obj
+
+
+def write_diagnosis(run_dir, sim, exc) -> None:
+    if run_dir is None:
+        return
+    write_json(Path(run_dir) / "instability.json", {"message": str(exc), **exc.diagnosis})
