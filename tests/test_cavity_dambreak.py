@@ -95,7 +95,7 @@ def test_dam_break_front_against_martin_moyce():
     half = 0.5 * sim.model.dx
     assert np.all(np.isfinite(f["x"])) and np.all(np.isfinite(f["v"]))
     assert f["x"][:, 0].min() > -half and f["x"][:, 1].min() > -half
-    assert f["x"][:, 0].max() < scene.L + half
+    assert f["x"][:, 0].max() < scene.tank()[2] + half
     # the front history is monotone (to one spacing) and starts at the column face z = a
     hist = np.array(m["surge_front"])
     assert hist[0, 1] == pytest.approx(1.0, abs=sim.model.dx)
@@ -111,7 +111,8 @@ def test_still_water_tank_hydrostatic_walls():
     sim, _ = run_scene_inline(scene, 2.0)
     f = _fluid(sim)
     assert np.linalg.norm(f["v"], axis=1).max() < 0.02
-    err = np.sqrt(np.mean((f["p"] - (scene.H - f["x"][:, 1])) ** 2)) / scene.H
+    H = scene.tank()[1]
+    err = np.sqrt(np.mean((f["p"] - (H - f["x"][:, 1])) ** 2)) / H
     assert err < 0.07
 
 

@@ -85,7 +85,7 @@ def cli_message(exc: BaseException) -> str:
     """The one line the command line prints for ``exc``: its message, with a leading
     parameter name replaced by the command-line option (``t_end`` → ``--t-end``)."""
     text = str(exc)
-    param = getattr(exc, "param", None)
+    param = exc.param if isinstance(exc, UserError) else None
     option = CLI_OPTIONS.get(param or "")
     if option and text.startswith(param):
         return option + text[len(param):]

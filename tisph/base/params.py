@@ -20,6 +20,13 @@ ONOFF = {"on": True, "off": False, "true": True, "false": False, "yes": True, "n
 
 @dataclass(frozen=True)
 class Param:
+    """A typed, documented, range-checked parameter, as ``--set name=value`` and
+    ``tisph.run(params=...)`` give it. ``kind``: ``float``, ``int``, ``onoff`` (a boolean,
+    given as on/off, true/false, 1/0), ``choice`` (one of ``choices``), ``str`` or
+    ``floats`` (a comma-separated list); ``min``/``max`` bound a number (exclusive where
+    ``min_exclusive``/``max_exclusive``); ``unit`` is shown by ``--explain``. A value out of
+    kind or range is refused with a one-line message naming the parameter."""
+
     default: Any
     doc: str
     kind: str = "float"  # float | int | onoff | choice | str | floats

@@ -10,6 +10,7 @@ listed as shadowed).
 
 from __future__ import annotations
 
+import inspect
 import sys
 from pathlib import Path
 
@@ -114,6 +115,11 @@ def load_scene_file(path) -> type:
             f"{len(defined)} Scene subclasses ({', '.join(c.__name__ for c in defined)})"
         raise UserError(f"scene file {path} defines {what}; define exactly one")
     cls = defined[0]
+    if inspect.isabstract(cls):
+        missing = ", ".join(sorted(cls.__abstractmethods__))
+        raise UserError(f"scene file {path}: {cls.__name__} does not implement {missing}(); "
+                        "define build(self) returning self.spec(...) (see the README's case "
+                        "example)")
     cls.source = str(path.resolve())
     cls.origin = f"file {path}"
     return cls

@@ -4,6 +4,7 @@ helpers. A scene subclasses :class:`Scene`, adds its own parameters and builds a
 
 from __future__ import annotations
 
+import abc
 import math
 
 from tisph.base.errors import UserError
@@ -20,7 +21,7 @@ from tisph.engine.physics.momentum import (
 )
 from tisph.engine.physics.shifting import ParticleShifting
 from tisph.engine.physics.verlet import check_viscous_dt
-from tisph.engine.physics.walls import GeneralisedWall, RepulsiveWall
+from tisph.engine.physics.walls import GeneralisedWall, RepulsiveWall, WallTreatment
 
 ENGINE_PARAMS: dict[str, Param] = {
     "kernel": Param("wendland", "smoothing kernel", "choice", ("wendland", "cubic")),
@@ -78,7 +79,7 @@ ENGINE_PARAMS: dict[str, Param] = {
 }
 
 
-class Scene:
+class Scene(abc.ABC):
     """A case: its parameters, the particles and effects it builds, its outputs and metrics.
 
     A subclass sets the class attributes ``name`` (the command-line name), ``summary`` (one
@@ -128,7 +129,8 @@ class Scene:
         return out
 
     def validate(self) -> None:
-        """Cross-parameter checks; raise UserError."""
+        """Cross-parameter checks; raise UserError. None by default."""
+        return None
 
     def _validate_all(self) -> None:
         """The scene's checks, then the engine's (before Taichi starts)."""
@@ -149,12 +151,17 @@ class Scene:
     #: where the class comes from, as ``tisph list`` shows it
     origin = "built-in"
 
-    def build(self) -> ModelSpec:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def build(self) -> ModelSpec:
+        """The particles, the domain, the equation of state and the effects of one run, as a
+        :class:`~tisph.engine.model.ModelSpec` (:meth:`spec` assembles one from the engine
+        parameters). Called before Taichi's fields exist; a ValueError raised here is reported
+        as bad input."""
 
     def check_t_end(self, t_end: float) -> None:
         """Raise UserError for an end time the scene cannot use (e.g. before its averaging
-        window starts); called before Taichi starts."""
+        window starts); called before Taichi starts. Every end time is accepted by default."""
+        return None
 
     def estimate(self, t_end: float) -> str | None:
         """A one-line run-time estimate printed before a long run, or None."""
@@ -251,6 +258,8 @@ class Scene:
 
     # --- shared assembly
     def spacing_and_h(self, length: float, resolution: int) -> tuple[float, float]:
+        """(dx, h): the particle spacing that puts ``resolution`` particles across
+        ``length``, and the smoothing length h = ``h_ratio`` dx."""
         dx = length / resolution
         return dx, self.params["h_ratio"] * dx
 
@@ -264,11 +273,24 @@ class Scene:
         return nl
 
     def make_eos(self, v_ref: float, rho0: float = 1.0) -> TaitEOS:
+        """The Tait equation of state (paper eq. 4–5) with the speed of sound c_s =
+        ``cs_factor`` × ``v_ref`` (``v_ref``: the largest speed the flow reaches, so that the
+        Mach number stays at 1/cs_factor), reference density ``rho0``, exponent ``gamma``
+        and the ``background_pressure`` in units of rho0 c_s²."""
         c0 = self.params["cs_factor"] * v_ref
         return TaitEOS(rho0, c0, self.params["gamma"],
                        self.params["background_pressure"] * rho0 * c0 ** 2)
 
-    def make_wall(self, dx: float, v_ref: float, body_force=None, gh: float = 0.0):
+    def make_wall(self, dx: float, v_ref: float, body_force=None,
+                  gh: float = 0.0) -> WallTreatment:
+        """The wall treatment the ``wall`` parameter names. ``body_force``: the acceleration
+        acting on the fluid (gravity, a driving force; a list of d components, or None), which
+        the generalised wall's pressure extrapolation needs for its hydrostatic term (Adami et
+        al. 2012, eq. 27). ``gh``: g times the fluid depth, the hydrostatic speed² that the
+        repulsive wall's strength adds to ``v_ref``² (Monaghan 1994), so that a deep tank's
+        walls hold the column. A wall moves by the velocity its particles are given in the
+        particle arrays (a lid: set ``v`` of those wall particles); the walls never move
+        position."""
         if self.params["wall"] == "generalised":
             return GeneralisedWall(body_force)
         return RepulsiveWall(self.params["repulsive_strength"] * (v_ref ** 2 + gh), dx)
@@ -280,7 +302,7 @@ class Scene:
         where a wall function carries the wall shear stress), body force, ``extra``,
         shifting."""
         p = self.params
-        walls_have_density = wall is None or getattr(wall, "pressure_from_walls", True)
+        walls_have_density = wall is None or wall.pressure_from_walls
         eff = [ContinuityEquation()]
         if p["density_diffusion"]:
             eff.append(DensityDiffusion(p["delta"], include_walls=walls_have_density))
@@ -304,7 +326,19 @@ class Scene:
         return {"cfl": p["cfl"], "force": p["dt_force"], "viscous": p["dt_viscous"],
                 "fixed_dt": p["dt"] or None, "limiter": p["dt_limiter"]}
 
-    def spec(self, dx, h, domain, particles, eos, effects, wall=None, turbulence=None):
+    def spec(self, dx: float, h: float, domain: Domain, particles: dict, eos: TaitEOS,
+             effects: list, wall: WallTreatment | None = None,
+             turbulence=None) -> ModelSpec:
+        """The :class:`~tisph.engine.model.ModelSpec` of this scene: the spacing and smoothing
+        length, the ``domain`` (its box and periodic axes; a closed box needs no padding
+        beyond its wall layers), the ``particles`` (from
+        :func:`~tisph.services.geometry.arrays.particle_arrays` or a ``Layout``), the
+        equation of state, the fluid's ``effects`` (:meth:`fluid_effects`), the wall
+        treatment (:meth:`make_wall`) and a turbulence closure, with the engine parameters
+        (kernel, time-step rule, neighbour list, integrator) filled in from ``params``. A
+        closed domain with particle shifting needs ``VolumeConstraint`` among the effects
+        (``cavity``): without a free surface or open boundary nothing else holds the mean
+        density."""
         p = self.params
         return ModelSpec(dim=self.dim, dx=dx, h=h, domain=domain, particles=particles,
                          eos=eos, effects=effects, kernel=p["kernel"], wall=wall,
@@ -329,4 +363,6 @@ def parse_particle_count(text) -> int:
 
 
 def as_domain(lo, hi, periodic) -> Domain:
+    """The :class:`~tisph.engine.model.Domain` of the box [lo, hi] with the given periodic
+    axes (a list of d booleans)."""
     return Domain(list(lo), list(hi), list(periodic))

@@ -156,7 +156,6 @@ class LidDrivenCavity(Scene):
         dx, h = self.spacing_and_h(1.0, n)
         nl = self.wall_layer_count(dx, h)
         W = nl * dx
-        self.dx = dx
         allp = lattice([-W, -W], [1.0 + W, 1.0 + W], dx)
         inside = ((allp[:, 0] > 0) & (allp[:, 0] < 1) & (allp[:, 1] > 0) & (allp[:, 1] < 1))
         fluid = allp[inside]
@@ -169,7 +168,6 @@ class LidDrivenCavity(Scene):
         eos = self.make_eos(U)
         parts = particle_arrays(x, kind, eos.rho0, dx, v)
         nu = U * 1.0 / p["re"]
-        self.nu = nu
         wall_eff = self.make_wall(dx, U)
         # a closed box: the fluid volume is fixed, so the total particle volume may be held
         # (``physics/volume.py``); shifting rearranges the particles and, without it, the
@@ -230,7 +228,7 @@ class LidDrivenCavity(Scene):
         return st.to_numpy(names)
 
     def callbacks(self, sim, out_dir):
-        self._samples = []
+        samples = sim.records.setdefault("centreline_samples", [])
         every = self.params["history_every"]
         if every <= 0:
             return []
@@ -238,14 +236,14 @@ class LidDrivenCavity(Scene):
 
         def record(sim):
             u_s, v_s = self.sample(self._arrays(sim), model.kernel)
-            self._samples.append((sim.time, u_s, v_s))
+            samples.append((sim.time, u_s, v_s))
 
         return [Callback(record, TimeInterval(every), name="centreline_samples")]
 
     def metrics(self, sim) -> dict:
         arrays = self._arrays(sim)
         u_now, v_now = self.sample(arrays, sim.model.kernel)
-        samples = list(getattr(self, "_samples", []))
+        samples = list(sim.records.get("centreline_samples", []))
         if not samples or samples[-1][0] < sim.time - 1e-9:
             samples.append((sim.time, u_now, v_now))
         window = self.params["average_window"]

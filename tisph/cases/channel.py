@@ -48,7 +48,6 @@ class _Channel(Scene):
         nl = self.wall_layer_count(dx, h)
         lx = max(p["length"], 12.0 * dx * (1 + p["skin"]) * p["h_ratio"] / 1.3)
         lx = round(lx / dx) * dx
-        self.lx = lx
         fluid = lattice([0.0, 0.0], [lx, 1.0], dx)
         bottom = lattice([0.0, -nl * dx], [lx, 0.0], dx)
         top = lattice([0.0, 1.0], [lx, 1.0 + nl * dx], dx)
@@ -60,7 +59,6 @@ class _Channel(Scene):
         eos = self.make_eos(self.reference_velocity)
         parts = particle_arrays(x, kind, eos.rho0, dx, v)
         nu = 1.0 / p["re"]
-        self.nu = nu
         g = self.body_force(nu)
         wall = self.make_wall(dx, self.reference_velocity, g)
         effects = self.fluid_effects(nu, wall, g)

@@ -106,17 +106,20 @@ class DamBreak(Scene):
         """T = t × this: √(2g/a) with a = 1."""
         return math.sqrt(2.0 * self.params["g"])
 
+    def tank(self) -> tuple[float, float, float, float]:
+        """(dx, H, L, Ht): the spacing, and the column height, tank length and tank height
+        rounded to whole spacings, as the particles fill them."""
+        p = self.params
+        dx = 1.0 / p["resolution"]
+        return (dx, round(p["column_height"] / dx) * dx, round(p["tank_length"] / dx) * dx,
+                round(p["tank_height"] / dx) * dx)
+
     def build(self):
         p = self.params
-        n = p["resolution"]
-        dx, h = self.spacing_and_h(1.0, n)
-        self.dx = dx
+        dx, h = self.spacing_and_h(1.0, p["resolution"])
         nl = self.wall_layer_count(dx, h)
         W = nl * dx
-        H = round(p["column_height"] / dx) * dx
-        L = round(p["tank_length"] / dx) * dx
-        Ht = round(p["tank_height"] / dx) * dx
-        self.H, self.L, self.Ht = H, L, Ht
+        _, H, L, Ht = self.tank()
         fluid = lattice([0.0, 0.0], [1.0, H], dx)
         allw = lattice([-W, -W], [L + W, Ht], dx)
         inside = (allw[:, 0] > 0) & (allw[:, 0] < L) & (allw[:, 1] > 0)
@@ -141,29 +144,28 @@ class DamBreak(Scene):
 
     def solids(self):
         big = 1e9
-        L = getattr(self, "L", self.params["tank_length"])
+        L = self.tank()[2]
         return [([-big, -big], [big, 0.0]), ([-big, -big], [0.0, big]),
                 ([L, -big], [big, big])]
 
     def fluid_region(self):
-        L = getattr(self, "L", self.params["tank_length"])
-        return ([0.0, 0.0], [L, 1e9])
+        return ([0.0, 0.0], [self.tank()[2], 1e9])
 
     # ------------------------------------------------------------------ surge front
     def front(self, x: np.ndarray, kind: np.ndarray) -> float:
         """Largest x (in units of a) of the fluid particles within front_band spacings of
         the floor y = 0."""
         fl = kind == FLUID
-        near = fl & (x[:, 1] < self.params["front_band"] * self.dx)
+        near = fl & (x[:, 1] < self.params["front_band"] * self.tank()[0])
         return float(x[near, 0].max()) if near.any() else float("nan")
 
     def callbacks(self, sim, out_dir):
-        self._front = []
+        history = sim.records.setdefault("surge_front", [])
         st = sim.model.state
         ts = self.time_scale()
 
         def record(sim):
-            self._front.append((sim.time * ts, self.front(st.x.to_numpy(),
+            history.append((sim.time * ts, self.front(st.x.to_numpy(),
                                                           st.kind.to_numpy())))
 
         return [Callback(record, IterationInterval(self.params["front_every"]),
@@ -189,7 +191,7 @@ class DamBreak(Scene):
                "mass_error": float(abs(arr["m"][fl].sum() / self.fluid_mass0 - 1.0)),
                "density_variation": float(np.max(np.abs(arr["rho"][fl] / sim.model.eos.rho0
                                                         - 1.0)))}
-        hist = np.array(getattr(self, "_front", []), dtype=float).reshape(-1, 2)
+        hist = np.array(sim.records.get("surge_front", []), dtype=float).reshape(-1, 2)
         if len(hist) and hist[-1, 0] < sim.time * self.time_scale() - 1e-12:
             hist = np.vstack([hist, [sim.time * self.time_scale(), out["front_final"]]])
         T_end = sim.time * self.time_scale()

@@ -158,13 +158,13 @@ class TaylorGreen(Scene):
         return self.spec(dx, h, as_domain([0, 0], [1, 1], [True, True]), parts, eos, effects)
 
     def callbacks(self, sim, out_dir):
-        self._energy = []
+        energy = sim.records.setdefault("kinetic_energy", [])
         model = sim.model
 
         def record(sim):
             v = model.state.v.to_numpy()
             m = model.state.m.to_numpy()
-            self._energy.append((sim.time, float(0.5 * np.sum(m * np.sum(v * v, axis=1)))))
+            energy.append((sim.time, float(0.5 * np.sum(m * np.sum(v * v, axis=1)))))
 
         return [Callback(record, IterationInterval(self.params["energy_every"]),
                          name="kinetic_energy", at_start=True)]
@@ -172,7 +172,7 @@ class TaylorGreen(Scene):
     def metrics(self, sim) -> dict:
         re = self.params["re"]
         rate_exact = 16.0 * math.pi ** 2 / re
-        e = np.array(self._energy)
+        e = np.array(sim.records.get("kinetic_energy", []))
         out = {}
         if len(e) >= 3:
             slope = np.polyfit(e[:, 0], np.log(e[:, 1]), 1)[0]

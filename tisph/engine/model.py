@@ -16,6 +16,7 @@ from tisph.engine.physics.interaction import FusedInteraction
 from tisph.engine.physics.kernel import make_kernel
 from tisph.engine.physics.pointwise import PointwiseSweep
 from tisph.engine.physics.verlet import LeapfrogVerlet, check_viscous_dt
+from tisph.engine.physics.walls import NoWall, WallTreatment
 
 INTEGRATORS = {"kdk": KickDriftKick, "verlet": LeapfrogVerlet}
 
@@ -31,21 +32,13 @@ class NoTurbulence:
         return 0.0
 
 
-@ti.data_oriented
-class NoWall:
-    name = "none"
-    pressure_from_walls = True
-
-    def __init__(self):
-        self.state = None
-
-    @ti.func
-    def neighbour_velocity(self, j, v):
-        return v[j]
-
-
 @dataclass
 class Domain:
+    """The box [lo, hi] the particles live in (walls included), and which axes are periodic
+    (a periodic axis wraps at lo and hi: its particles fill it exactly, with no walls). The
+    cell grid of the neighbour search spans it; a closed box needs no padding beyond the wall
+    layers, whose particles lie inside it."""
+
     lo: list
     hi: list
     periodic: list
@@ -67,7 +60,7 @@ class ModelSpec:
     eos: Effect
     effects: list  # other effects, in the order their passes run
     kernel: str = "wendland"
-    wall: Effect | None = None
+    wall: WallTreatment | None = None
     turbulence: Effect | None = None
     dt: dict = field(default_factory=dict)  # cfl, force, viscous, fixed_dt, limiter
     reorder: bool = True
@@ -94,6 +87,9 @@ class Model:
         self.state = ParticleState(n, spec.dim)
         self.kernel = make_kernel(spec.kernel, spec.dim, spec.h)
         self.eos = spec.eos
+        if spec.wall is not None and not isinstance(spec.wall, WallTreatment):
+            raise ValueError(f"the wall treatment must derive from WallTreatment "
+                             f"(tisph.engine.physics.walls), got {type(spec.wall).__name__}")
         self.wall = spec.wall if spec.wall is not None else NoWall()
         if isinstance(self.wall, NoWall):
             self.wall.state = self.state
@@ -127,8 +123,7 @@ class Model:
                                        viscous=dtp.get("viscous", 0.125),
                                        fixed_dt=dtp.get("fixed_dt"),
                                        limiter=dtp.get("limiter", True),
-                                       cfl_stable_max=getattr(integrator_cls, "cfl_stable_max",
-                                                              1.0))
+                                       cfl_stable_max=integrator_cls.cfl_stable_max)
         if self.single_sweep:
             check_viscous_dt(self.limiter.c["viscous"], self.limiter.limiter)
         for e in self.effects:

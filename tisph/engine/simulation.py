@@ -138,6 +138,10 @@ class Simulation:
         self.completed = False
         self.particle_steps = 0
         self._run_started = None
+        #: what the run's samplers record, by name ({"kinetic_energy": [(t, E), ...]}): the
+        #: run owns its histories, so a scene object holds no per-run state and the same
+        #: scene can be run twice
+        self.records: dict[str, list] = {}
         # start-up against the steady state, per run() call (a resumed run has its own):
         # ``startup_origin`` (a perf_counter time, by default the start of run()) to the end
         # of the first step (imports, set-up, the JIT compile of every kernel the step uses),

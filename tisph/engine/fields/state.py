@@ -43,6 +43,8 @@ class ParticleState:
         self.dtype = float_dtype()
         self.specs: dict[str, FieldSpec] = {}
         self.fields: dict[str, ti.Field] = {}
+        self._pairs: list | None = None  # reorder scratch, one per field, made at first use
+        self._pair_names: list[str] = []
         self.x = self.add("x", (dim,), "core", "position")
         self.v = self.add("v", (dim,), "core", "velocity")
         self.acc = self.add("acc", (dim,), "core", "acceleration dv/dt (last evaluation)")
@@ -201,7 +203,7 @@ class ParticleState:
 
     def permute(self, order: ti.Field) -> None:
         """Reorder every registered field so that new[k] = old[order[k]]."""
-        if not hasattr(self, "_pairs"):
+        if self._pairs is None:
             # one scratch per field (all are gathered in the same loop)
             self._pairs = [(f, self._allocate(self.specs[name].shape, self.specs[name].dtype))
                            for name, f in self.fields.items()]

@@ -64,8 +64,18 @@ class ParticleUpdate:
 
 
 class Effect:
+    """The base every effect derives from; each hook below has a do-nothing default, so an
+    effect declares only what it adds."""
+
     name = "effect"
     doc = ""
+
+    @property
+    def term_name(self) -> str:
+        """The name the effect's pair terms are reported under (``--explain``, the body-force
+        metric): its ``name`` unless a subclass declares another (an eddy viscosity reports
+        its closure's name)."""
+        return self.name
 
     def allocate(self, model) -> None:
         """Register per-particle fields on ``model.state``."""

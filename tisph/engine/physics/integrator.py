@@ -39,6 +39,12 @@ from tisph.engine.physics.effect import Pass
 from tisph.engine.physics.launch import launch_of, share_launches
 from tisph.engine.physics.pointwise import describe_updates
 
+# Largest acoustic Courant number (c Δt/h) the cap allows. The (ρ, v) pairing is stable for
+# ω Δt < 2; measured with the limiter off: the BFS (default resolution, 3 time units) ran at
+# CFL 1.5 and blew up at 2.0, Poiseuille ran at 1.2. The cap leaves a margin below that; the
+# default 0.25 is chosen for time accuracy, not stability.
+CFL_STABLE_MAX = 1.0
+
 
 @ti.data_oriented
 class StepReductions:
@@ -49,6 +55,7 @@ class StepReductions:
         self.nbrs = model.nbrs
         self.turbulence = model.turbulence
         self.red = ti.field(model.state.dtype, shape=3)
+        self._launches: list[Pass] | None = None  # the step's launches, fixed at first use
 
     @ti.kernel
     def _reduce(self):
@@ -65,6 +72,9 @@ class StepReductions:
         self.red[1] = amax
         self.red[2] = numax
 
+    #: the largest acoustic Courant number the scheme is stable at (``cfl`` above it is
+    #: capped, loudly, unless ``dt_limiter=off``)
+    cfl_stable_max = CFL_STABLE_MAX
     fused_reductions = False  # True when the rate sweep wrote ``red`` itself
     # whether the scheme runs the effects' per-particle updates inside its own loops; if
     # not, the model runs each stage's as a pass (``physics/pointwise.py``)
@@ -84,7 +94,7 @@ class StepReductions:
         return share_launches(self.step_passes(model))
 
     def step(self, model, dt: float) -> None:
-        passes = getattr(self, "_launches", None)
+        passes = self._launches
         if passes is None:  # the stages are fixed once the model is built
             passes = self._launches = self.launches(model)
         for p in passes:
@@ -246,13 +256,6 @@ class KickDriftKick(StepReductions):
 
     def scheme(self) -> str:
         return "kick-drift-kick leapfrog (velocity Verlet), density drifted with positions"
-
-
-# Largest acoustic Courant number (c Δt/h) the cap allows. The (ρ, v) pairing is stable for
-# ω Δt < 2; measured with the limiter off: the BFS (default resolution, 3 time units) ran at
-# CFL 1.5 and blew up at 2.0, Poiseuille ran at 1.2. The cap leaves a margin below that; the
-# default 0.25 is chosen for time accuracy, not stability.
-CFL_STABLE_MAX = 1.0
 
 
 class TimeStepLimiter:

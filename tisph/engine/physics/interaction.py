@@ -132,7 +132,7 @@ class FusedInteraction:
 
     def describe(self) -> dict:
         return {"density_terms": [t.name for t in self.density_terms],
-                "velocity_gradient_terms": [getattr(t, "term_name", t.name)
+                "velocity_gradient_terms": [t.term_name
                                             for t in self.gradient_terms],
                 "force_terms": [t.name for t in self.force_terms],
                 "particle_terms": [t.name for t in self.particle_terms]}

@@ -12,14 +12,48 @@ Two treatments:
 """
 
 
+import abc
+
 import taichi as ti
 
 from tisph.engine.fields.state import FLUID, INLET, OUTLET, WALL
 from tisph.engine.physics.effect import Effect, Pass
 
 
+class WallTreatment(Effect, abc.ABC):
+    """What the engine asks of a wall treatment: whether wall particles carry a pressure
+    (``pressure_from_walls``: then they take part in the pressure gradient and δ-SPH like
+    fluid), and the velocity a neighbour lends to a viscous or velocity-gradient sum
+    (``neighbour_velocity``, a ``ti.func``: a wall particle's ghost velocity for the
+    generalised wall, its own velocity otherwise)."""
+
+    pressure_from_walls: bool = True
+
+    @abc.abstractmethod
+    def neighbour_velocity(self, j, v):
+        """``ti.func``: the velocity neighbour j lends to a sum over the velocity field v."""
+
+
 @ti.data_oriented
-class GeneralisedWall(Effect):
+class NoWall(WallTreatment):
+    """What a model uses when the scene declares no wall treatment: walls (if any) lend
+    their own velocity and carry the pressure the equation of state gives them."""
+
+    name = "none"
+
+    def __init__(self):
+        self.state = None
+
+    def setup(self, model) -> None:
+        self.state = model.state
+
+    @ti.func
+    def neighbour_velocity(self, j, v):
+        return v[j]
+
+
+@ti.data_oriented
+class GeneralisedWall(WallTreatment):
     name = "generalised_wall"
     doc = "Adami et al. (2012) generalised wall: extrapolated pressure, no-slip ghost velocity"
     pressure_from_walls = True
@@ -94,7 +128,7 @@ class GeneralisedWall(Effect):
 
 
 @ti.data_oriented
-class RepulsiveWall(Effect):
+class RepulsiveWall(WallTreatment):
     """f_ab = D [(r0/r)^p1 − (r0/r)^p2] r_ab / r² for r < r0 (Monaghan 1994 eq. 4.3), per unit
     mass, exerted by wall particle b on fluid particle a; r0 = the initial particle spacing."""
 

@@ -32,7 +32,7 @@ from tisph.engine.fields.state import FLUID, INLET, OUTLET, WALL
 def term_label(term) -> str:
     """The name a force term is reported under: its effect's name ("pressure_gradient",
     "viscosity", "repulsive_wall", "wall_function", …)."""
-    return str(getattr(term, "term_name", None) or getattr(term, "name", type(term).__name__))
+    return str(term.term_name)
 
 
 @ti.data_oriented

@@ -257,7 +257,7 @@ def render_callbacks(sim, scene, run_dir, opts, t_end: float) -> list[Callback]:
     """The movie, PNG and panel callbacks of a run (see the module docstring). Raises
     UserError when ``opts.render_field`` is unknown or this run lacks its data; any other
     failure to set up (or a 3D run) gives no callbacks and a note on stderr."""
-    if getattr(sim.model, "dim", 2) != 2:
+    if sim.model.dim != 2:
         print("tisph: no pictures: the renderer draws 2D runs only", file=sys.stderr)
         return []
     try:
