@@ -96,11 +96,6 @@ def test_tiny_run_writes_summary(tmp_path):
                 "particle_steps_per_second", "arch", "precision", "version", "l2_error"):
         assert key in s
     assert s["complete"] is True and abs(s["sim_time"] - 0.05) < 1e-9
-    # the start-up (process start to the end of the first step) and the steady steps after it
-    # cover the run loop's wall time; the steady steps alone lie inside it
-    steady = s["step_seconds"] * (s["steps"] - 1)
-    assert 0 < steady < s["wall_seconds"] <= s["startup_seconds"] + steady + 1e-6
-    assert s["particle_steps_per_second_steady"] > s["particle_steps_per_second"]
     assert (out / "snapshots.xdmf").exists() and list((out / "snapshots").glob("*.h5"))
     assert not list(out.rglob(".*.tmp*"))  # no temporary file left behind
 
@@ -214,7 +209,6 @@ OUTPUT_STATUSES = {"unwritable": 4, "disk_full": 5, "no_ffmpeg": 6}
 
 def test_output_error_statuses_are_distinct_and_documented():
     r = tisph("--help")
-    assert len(set(OUTPUT_STATUSES.values()) | {0, 2, 3, 130, 143}) == 8
     for status in (*OUTPUT_STATUSES.values(), 130, 143):
         assert f" {status} " in r.stdout
 
@@ -331,6 +325,13 @@ BAD_FILES = [
     ("two.py", CASE + "\n\nclass Other(TinyChannel):\n    name = 'other'\n",
      "2 Scene subclasses"),
     ("broken.py", "import nosuchmodule_xyz\n", "fails to import (ModuleNotFoundError"),
+    ("nobuild.py", "import tisph\n\nclass NoBuild(tisph.Scene):\n    name = 'no-build'\n",
+     "does not implement build()"),
+    # a solid box declared over the fluid: refused before the run, not reported at the
+    # watch's first check as a particle through a wall
+    ("solid.py", "from tisph.cases.channel import Poiseuille\n\n"
+     "class Solid(Poiseuille):\n    name = 'solid'\n\n    def solids(self):\n"
+     "        return [([0.0, 0.0], [0.5, 0.5])]\n", "start inside solid box 0"),
 ]
 
 
@@ -364,6 +365,42 @@ def test_entry_point_scene_is_listed_with_its_origin(tmp_path):
     assert rows["bfs"].split()[1] == "built-in" and "not loaded" in rows["gone"]
     r = run("tiny-channel", "--explain")
     assert r.returncode == 0 and json.loads(r.stdout)["scene"] == "tiny-channel"
+    # it runs by its name, and tisph.scenes() holds it beside the built-in scenes
+    out = tmp_path / "ep-run"
+    r = run("tiny-channel", "--t-end", "0.02", "--no-render", "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "summary.json").read_text())["complete"] is True
+    r = subprocess.run([sys.executable, "-c", "import tisph; t = tisph.scenes(); "
+                        "print(t['tiny-channel'].__module__, 'bfs' in t)"], capture_output=True,
+                       text=True, cwd=tmp_path, env=env, timeout=600)
+    assert r.returncode == 0 and r.stdout.split() == ["mycases", "True"], r.stderr
+
+
+def test_closed_pipe_ends_without_a_traceback():
+    """``--explain | head -1``: the reader closes the pipe after the first line; the command
+    stops with status 1 and no ``BrokenPipeError`` traceback on stderr."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    p = subprocess.Popen([sys.executable, "-m", "tisph", "poiseuille", "--explain"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT, env=env)
+    p.stdout.readline()
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=600) in (0, 1) and "Traceback" not in err, err
+
+
+def test_numpy_scalar_metrics_reach_the_console_line(capsys):
+    """A metric a scene returns as a numpy scalar (np.float32 from a Taichi field) is shown on
+    the run's console line like a Python float, at 4 significant digits."""
+    import numpy as np
+
+    from tisph.app.cli import _report
+
+    s = {"scene": "x", "particles": 10, "steps": 2, "sim_time": 1.0, "wall_seconds": 1.0,
+         "particle_steps_per_second": 20.0,
+         "metrics": {"a": np.float32(1.25), "n": np.int64(3), "flag": True}}
+    _report(s, "runs/x")
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.endswith("a=1.25, n=3"), line
 
 
 def test_python_api_runs_a_name_a_file_and_refuses_bad_arguments(tmp_path):

@@ -402,3 +402,18 @@ def test_a_live_run_holds_its_folder_and_a_dead_ones_lock_is_taken_over(tmp_path
     warn = [ln for ln in r.stderr.splitlines() if "stale lock" in ln]
     assert len(warn) == 1 and f"pid {proc.pid}" in warn[0]
     assert not (run / "tisph.lock").exists()
+
+
+def test_instability_advice_names_only_settings_that_differ():
+    """The watch's advice for a density excursion: δ-SPH only where it is off, the speed of
+    sound only below its upper limit (cs_factor ≤ 1000), each number with its value. Under
+    ``h_ratio=1.3 integrator=verlet density_diffusion=on`` δ-SPH is not advised again."""
+    from tisph.cases.taylor_green import TaylorGreen
+    from tisph.services.reliability.watch import remedies
+
+    on = TaylorGreen({"density_diffusion": "on", "integrator": "verlet", "dt_viscous": 0.125})
+    advice = remedies("density_band", on.params, on.all_parameters())
+    assert advice == ["raise --set cs_factor (now 10)", "lower --set cfl (now 0.25)"]
+    off = TaylorGreen({"density_diffusion": "off", "cs_factor": 1000})
+    advice = remedies("density_band", off.params, off.all_parameters())
+    assert advice == ["lower --set cfl (now 0.25)", "--set density_diffusion=on"]

@@ -4,6 +4,8 @@
 
 import argparse
 import json
+import numbers
+import os
 import sys
 
 from tisph.app.cliparse import Parser as _Parser
@@ -148,7 +150,7 @@ def _steady(s) -> str:
 def _report(s, run_dir) -> int:
     """Print the run's one-line summary; the exit status (6: complete without a movie)."""
     metrics = {k: v for k, v in s.get("metrics", {}).items()
-               if isinstance(v, (int, float)) and not isinstance(v, bool)}
+               if isinstance(v, numbers.Real) and not isinstance(v, bool)}
     shown = ", ".join(f"{k}={v:.4g}" for k, v in list(metrics.items())[:8])
     print(f"{s['scene']}: {s['particles']} particles, {s['steps']} steps, "
           f"t={s['sim_time']:.4g} in {s['wall_seconds']:.1f} s "
@@ -238,6 +240,11 @@ def main(argv=None) -> int:
     except InstabilityError as exc:
         print(f"tisph: unstable: {exc}", file=sys.stderr)
         return 3
+    except BrokenPipeError:
+        # the reader closed the pipe (``--explain | head``): stop without a traceback, and
+        # keep Python from reporting the same closed pipe again when it flushes at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except KeyboardInterrupt:
         print("tisph: interrupted; `python -m tisph resume RUN_DIR` continues from the last "
               "checkpoint", file=sys.stderr)

@@ -91,12 +91,15 @@ def make_scene(scene, opts: RunOptions):
 
 def build_model(scene):
     from tisph.engine.model import Model
+    from tisph.services.reliability.watch import check_declared_solids
 
     try:
         spec = scene.build()
-        return Model(spec)
+        model = Model(spec)
     except ValueError as exc:
         raise UserError(f"scene {scene.name}: {exc}") from None
+    check_declared_solids(model, scene.name, scene.solids(), 0.5 * model.dx)
+    return model
 
 
 def prepare_out_dir(scene_name: str, out: str | None, force: bool) -> Path:
@@ -194,7 +197,7 @@ def run_scene(name, opts: RunOptions, explain_only: bool = False):
     or (the --explain description, None)."""
     scene, t_end = make_scene(name, opts)
     if explain_only:
-        start_backend(opts.arch, opts.precision, opts.threads)
+        start_backend(opts.arch, opts.precision, opts.threads, quiet=not opts.progress)
         return explain(scene, build_model(scene), t_end), None
     run_dir = prepare_out_dir(scene.name, opts.out, opts.force)
     r = run_sequence(scene, t_end, opts, run_dir, started=PROCESS_START)
@@ -217,7 +220,7 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
     written), RunStopped (a signal: checkpoint and summary written), OutputWriteError (a
     write failed)."""
     started = time.perf_counter() if started is None else started
-    start_backend(opts.arch, opts.precision, opts.threads)
+    start_backend(opts.arch, opts.precision, opts.threads, quiet=not opts.progress)
     estimate = scene.estimate(t_end) if checkpoint is None else None
     model = build_model(scene)
     if checkpoint is not None:

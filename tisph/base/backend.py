@@ -12,8 +12,10 @@ _current: dict | None = None
 
 
 def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
-         debug: bool = False) -> dict:
-    """Initialise Taichi once per (arch, precision); a second call with the same choice is a no-op.
+         debug: bool = False, quiet: bool = False) -> dict:
+    """Initialise Taichi once per (arch, precision); a second call with the same choice is a
+    no-op. ``quiet``: without Taichi's start-up line (``--quiet``), which otherwise goes to
+    stderr so that stdout keeps the results.
 
     Re-initialising with another choice invalidates every field made before (Taichi's rule).
     """
@@ -43,14 +45,14 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
         # headless machine without CUDA (measured): try the GPU backends one by one instead
         tried = ("cuda",) if precision == "f64" else ("cuda", "vulkan", "metal")
         for cand in tried:
-            actual = _start(ti, cand, precision, threads, debug)
+            actual = _start(ti, cand, precision, threads, debug, quiet)
             if actual == cand:
                 break
         else:
             raise UserError(f"no GPU backend ({', '.join(tried)}) is available on this "
                             "machine; use --arch cpu")
     else:
-        actual = _start(ti, arch, precision, threads, debug)
+        actual = _start(ti, arch, precision, threads, debug, quiet)
         if actual != arch and not (arch == "cpu" and actual in CPU_ARCHES):
             raise UserError(f"arch {arch!r} is not available on this machine (Taichi fell "
                             f"back to {actual}); use --arch cpu")
@@ -58,7 +60,8 @@ def init(arch: str = "cpu", precision: str = "f32", threads: int | None = None,
     return _current
 
 
-def _start(ti, arch: str, precision: str, threads: int | None, debug: bool) -> str:
+def _start(ti, arch: str, precision: str, threads: int | None, debug: bool,
+           quiet: bool = False) -> str:
     """ti.init on one arch; returns the arch Taichi actually started on (x64 or arm64 when
     it fell back to the CPU)."""
     import contextlib
@@ -76,7 +79,10 @@ def _start(ti, arch: str, precision: str, threads: int | None, debug: bool) -> s
         kwargs["log_level"] = ti.ERROR
         ti.set_logging_level(ti.ERROR)
     try:
-        with contextlib.redirect_stdout(sys.stderr):  # "[Taichi] Starting on arch=..."
+        import io
+
+        banner = io.StringIO() if quiet else sys.stderr  # "[Taichi] Starting on arch=..."
+        with contextlib.redirect_stdout(banner):
             ti.init(**kwargs)
     except Exception as exc:  # pragma: no cover - depends on the machine
         raise UserError(f"cannot start Taichi on arch {arch!r} ({exc}); try --arch cpu") from exc

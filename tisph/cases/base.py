@@ -185,7 +185,9 @@ class Scene(abc.ABC):
 
     def metrics_from_arrays(self, arrays: dict, t: float) -> dict:
         """The metrics from saved particle arrays at time ``t`` (``tisph analyze``)."""
-        raise UserError(f"scene {self.name} has no snapshot analysis")
+        raise UserError(f"scene {self.name} has no snapshot analysis: give its class "
+                        "metrics_from_arrays(self, arrays, t) (the metrics from a snapshot's "
+                        "particle arrays, as numpy) or analyze(self, run_dir)")
 
     def analyze(self, run_dir) -> dict:
         """``tisph analyze RUN_DIR``: the metrics recomputed from the run's saved output; by

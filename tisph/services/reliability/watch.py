@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import taichi as ti
 
-from tisph.base.errors import InstabilityError
+from tisph.base.errors import InstabilityError, UserError
 from tisph.engine.fields.state import FLUID, SPARE
 from tisph.services.io.atomic import write_json
 
@@ -92,20 +92,52 @@ class _Reductions:
 
 
 CAUSES = {
-    "non_finite": ("NaN/Inf in the particle state", "reduce --set cfl (and keep dt_limiter=on)"
-                   " or raise the resolution"),
-    "density_band": ("density left the band |rho/rho0 - 1| <= {band}",
-                     "raise --set cs_factor (compressibility), lower --set cfl, or enable "
-                     "--set density_diffusion=on"),
-    "inside_solid": ("a fluid particle went through a wall",
-                     "raise --set wall_layers or lower --set cfl"),
-    "outside_domain": ("a fluid particle left the domain",
-                       "lower --set cfl or check the open boundaries/body force"),
-    "dt_collapse": ("the time step collapsed below 1e-3 of its first value",
-                    "the flow is blowing up: lower --set cfl or raise the resolution"),
-    "energy_growth": ("kinetic energy grew without a source",
-                      "lower --set cfl, raise cs_factor or enable density_diffusion"),
+    "non_finite": "NaN/Inf in the particle state",
+    "density_band": "density left the band |rho/rho0 - 1| <= {band}",
+    "inside_solid": "a fluid particle went through a wall",
+    "outside_domain": "a fluid particle left the domain",
+    "dt_collapse": "the time step collapsed below 1e-3 of its first value",
+    "energy_growth": "kinetic energy grew without a source",
 }
+#: the mends each check suggests, in order: a parameter to move, and the direction
+REMEDIES = {
+    "non_finite": ("cfl-", "dt_limiter+", "resolution+"),
+    "density_band": ("cs_factor+", "cfl-", "density_diffusion+"),
+    "inside_solid": ("wall_layers+", "cfl-"),
+    "outside_domain": ("cfl-", "open boundaries/body force"),
+    "dt_collapse": ("cfl-", "resolution+"),
+    "energy_growth": ("cfl-", "cs_factor+", "density_diffusion+"),
+}
+
+
+def remedies(check: str, params: dict, specs: dict | None = None) -> list[str]:
+    """The mends of ``check`` that differ from the run's own settings ``params``: a switch
+    already on is not advised, a number is advised with its present value, and one at the
+    limit its :class:`~tisph.base.params.Param` in ``specs`` allows is left out."""
+    specs = specs or {}
+    out = []
+    for r in REMEDIES[check]:
+        name, sign = r[:-1], r[-1]
+        if sign not in "+-":
+            out.append(f"check the {r}")
+            continue
+        if name == "resolution":
+            out.append("raise the resolution" + (f" (now {params['resolution']})"
+                                                 if "resolution" in params else ""))
+            continue
+        if name not in params:
+            continue
+        value = params[name]
+        if isinstance(value, bool):
+            if not value and sign == "+":
+                out.append(f"--set {name}=on")
+            continue
+        spec = specs.get(name)
+        limit = None if spec is None else (spec.max if sign == "+" else spec.min)
+        if limit is not None and value == limit:
+            continue
+        out.append(f"{'raise' if sign == '+' else 'lower'} --set {name} (now {value:g})")
+    return out
 
 
 class InstabilityWatch:
@@ -156,10 +188,11 @@ class InstabilityWatch:
             nb = self.model.nbrs.nbr.to_numpy()[index, :cnt]
             diag["neighbours"] = [{k: arr[k][j].tolist() for k in ("x", "v", "rho", "p",
                                                                    "kind")} for j in nb[:16]]
-        what, knob = CAUSES[check]
-        what = what.format(band=self.band)
+        what = CAUSES[check].format(band=self.band)
+        mends = remedies(check, self.scene.params, self.scene.all_parameters())
         if check == "inside_solid":
-            knob = wall_crossing_remedy(self.model, knob)
+            mends = wall_crossing_remedy(self.model) + mends
+        knob = ", or ".join(mends) if mends else "no setting of this run is left to change"
         where = ""
         if "particle" in diag:
             where = " at x=" + ",".join(f"{c:.4g}" for c in diag["particle"]["x"])
@@ -169,7 +202,28 @@ class InstabilityWatch:
         raise InstabilityError(msg, _finite(diag))
 
 
-def wall_crossing_remedy(model, knob: str) -> str:
+def check_declared_solids(model, scene_name: str, solids: list, margin: float) -> None:
+    """Refuse a scene whose starting fluid particles lie inside the solid boxes it declares
+    (``Scene.solids``): the watch would report them as particles through a wall at its
+    first check, a wrong diagnosis of a wrong declaration. Same test as the watch's
+    (strictly inside by more than ``margin``)."""
+    if not solids:
+        return
+    x = model.state.x.to_numpy().astype(np.float64)
+    fluid = model.state.kind.to_numpy() == FLUID
+    xf = x[fluid]
+    for k, (lo, hi) in enumerate(solids):
+        inside = np.all((xf > np.asarray(lo, float) + margin)
+                        & (xf < np.asarray(hi, float) - margin), axis=1)
+        if inside.any():
+            first = ",".join(f"{c:.4g}" for c in xf[np.argmax(inside)])
+            raise UserError(f"scene {scene_name}: {int(inside.sum())} fluid particles start "
+                            f"inside solid box {k} of solids() (lo={list(lo)}, hi={list(hi)}; "
+                            f"the first at x={first}); solids() lists the solid regions "
+                            "(walls, obstacles) the fluid must stay out of")
+
+
+def wall_crossing_remedy(model) -> list[str]:
     """The mends for a particle through a wall that apply to this model: the generalised
     wall in place of the repulsive one, and shifting along the walls only where the shift
     also has a wall-normal part (which pushed particles through the walls of the laminar
@@ -180,7 +234,7 @@ def wall_crossing_remedy(model, knob: str) -> str:
     shifting = next((e for e in model.effects if e.name == "shifting"), None)
     if shifting is not None and not shifting.along_walls:
         extra.append("shift along the walls only (--set shifting_walls=along)")
-    return ", ".join(extra + [knob])
+    return extra
 
 
 def _finite(obj):
