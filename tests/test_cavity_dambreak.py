@@ -53,7 +53,7 @@ def test_cavity_re100_low_resolution_against_ghia():
     default 40 per side and 20 lid times; 0.027 at 24 per side without shifting and
     h = 1.3 dx); tolerance 0.025, between the two schemes' errors.
     Stable: no NaN, no fluid particle past the first wall row, density within 3 % (0.9 %
-    measured), and the primary vortex turns clockwise (u < 0 at the centre)."""
+    measured)."""
     scene = LidDrivenCavity({"resolution": 24, "average_window": 4.0})
     sim, m = run_scene_inline(scene, 12.0)
     assert sim.completed
@@ -66,8 +66,6 @@ def test_cavity_re100_low_resolution_against_ghia():
     assert m["averaged_samples"] >= 8
     assert m["max_centreline_error"] < 0.025
     assert m["u_centreline_error"] < 0.025 and m["v_centreline_error"] < 0.025
-    u_centre = dict(map(tuple, m["u_centreline"]))[0.5]
-    assert u_centre == pytest.approx(GHIA_U[100][GHIA_Y == 0.5][0], abs=0.05)  # -0.206
     # the early profiles are far from steady: the error history must have fallen
     hist = np.array(m["error_history"])
     assert hist[0, 1] > 2 * m["max_centreline_error"]

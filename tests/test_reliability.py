@@ -106,13 +106,14 @@ def final_state(run):
 
 
 def assert_same_end(ref, run):
-    """The last snapshots of two runs agree to 1e-6 (f32 round-off; a bit-for-bit resume
-    measures 0) at the same time; returns both summaries."""
+    """The last snapshots of two runs are equal bit for bit (the README's promise: a resumed
+    run repeats the uninterrupted one's arithmetic, same summation order, same time steps)
+    at the same time; returns both summaries."""
     a, ta = final_state(ref)
     b, tb = final_state(run)
     assert ta == tb
-    for k in ("x", "v", "rho"):
-        assert np.max(np.abs(a[k] - b[k])) <= 1e-6
+    for k in ("x", "v", "rho", "pid"):
+        assert np.array_equal(a[k], b[k]), k
     return (json.loads((ref / "summary.json").read_text()),
             json.loads((run / "summary.json").read_text()))
 
@@ -145,7 +146,7 @@ def kill_mid_run(args, run, min_iteration):
 @pytest.mark.parametrize("integrator", ["kdk", "verlet"])
 def test_poiseuille_killed_and_resumed_matches_uninterrupted(tmp_path, integrator):
     """Bit-reproducible: the resumed run ends in the same state as one never interrupted
-    (tolerance 1e-6, i.e. f32 round-off; measured: identical). With the one-sweep leapfrog the
+    (bit for bit). With the one-sweep leapfrog the
     previous level and the step counter (Euler steps every 40) come back from the checkpoint."""
     base = ["poiseuille", "--quiet", "--no-render", "--t-end", "3", "--checkpoint-every",
             "100", "--set", "resolution=12", "--set", f"integrator={integrator}"]
@@ -256,7 +257,7 @@ def test_sigterm_stops_a_bfs_run_that_resumes_bit_for_bit(tmp_path):
     """SIGTERM to a running BFS (inflow/outflow buffers, time averaging): the run finishes
     its step, writes a checkpoint of that step and a summary with complete false and
     "stopped": "signal", exits 143; `resume` then ends in the state of an uninterrupted run
-    (tolerance 1e-6, f32 round-off; measured: identical) with the same reattachment length
+    (bit for bit) with the same reattachment length
     (1e-9: the same accumulated mean field)."""
     base = ["bfs", "--quiet", "--no-render", "--threads", "1", "--resolution", "10",
             "--t-end", "0.8", "--checkpoint-every", "40", "--set", "averaging_start=0.2",
@@ -337,7 +338,7 @@ def test_a_second_signal_exits_at_once(tmp_path):
 def test_corrupt_newer_checkpoint_falls_back_to_the_older(tmp_path):
     """Two checkpoints are kept. One value changed inside the newer one (a silent
     corruption only its checksum shows) makes resume warn in one line and continue from
-    the older: the result is still that of an uninterrupted run (1e-6, f32 round-off)."""
+    the older: the result is still that of an uninterrupted run, bit for bit."""
     base = ["poiseuille", "--quiet", "--no-render", "--threads", "1", "--t-end", "3",
             "--checkpoint-every", "100", "--set", "resolution=12"]
     ref = tmp_path / "ref"

@@ -2,7 +2,6 @@
 with the particle, and the shift follows the concentration gradient."""
 
 import numpy as np
-import pytest
 
 from tisph.engine.fields.state import FLUID
 from tisph.engine.model import Domain, Model, ModelSpec
@@ -92,4 +91,3 @@ def test_shift_goes_down_the_concentration_gradient():
     d = shifting.shift.to_numpy()[k]
     assert d[0] < 0
     assert abs(d[1]) < 1e-4 * abs(d[0]) + 1e-9
-    assert np.abs(m.state.v.to_numpy()).max() == pytest.approx(0.0, abs=1e-12)

@@ -74,8 +74,8 @@ def _options(a):
         raise UserError(f"--threads must be >= 1, got {a.threads}")
     if a.fps < 1:
         raise UserError(f"--fps must be >= 1, got {a.fps}")
-    for name in ("snapshot_every", "frame_every", "checkpoint_interval"):
-        v = getattr(a, name)
+    for name, v in (("snapshot_every", a.snapshot_every), ("frame_every", a.frame_every),
+                    ("checkpoint_interval", a.checkpoint_interval)):
         if v is not None and v <= 0:
             raise UserError(f"--{name.replace('_', '-')} must be positive, got {v}")
     if a.checkpoint_every is not None and a.checkpoint_every < 1:

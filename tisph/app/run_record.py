@@ -3,6 +3,7 @@ before the first step), ``summary.json`` (written last) and the ``--explain`` de
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import os
 import platform
@@ -70,7 +71,7 @@ def scene_metadata(scene, model, t_end: float, opts) -> dict:
         "rho0": model.eos.rho0, "c0": model.eos.c0,
         "fields": [s["name"] for s in model.state.describe()],
         "created": _dt.datetime.now().isoformat(timespec="seconds"),
-        "options": {k: v for k, v in opts.__dict__.items() if k not in ("sets",)},
+        "options": {k: v for k, v in dataclasses.asdict(opts).items() if k != "sets"},
     }
 
 

@@ -311,7 +311,8 @@ def _write(run_dir: Path, name: str, data: dict) -> None:
 def _oneline(exc: BaseException) -> str:
     if is_disk_full(exc):
         return "no space left on the disk"
-    text = " ".join(str(getattr(exc, "strerror", None) or exc).split())
+    reason = exc.strerror if isinstance(exc, OSError) else None
+    text = " ".join(str(reason or exc).split())
     return text[:200]
 
 

@@ -58,6 +58,8 @@ PRESETS = {"40k": 40062, "160k": 160122, "360k": 360482}
 
 class BackwardFacingStep(Scene):
     name = "bfs"
+    #: the end time of the run, known once check_t_end has seen it (validate reads it)
+    _t_end: float | None = None
     summary = "turbulent backward-facing step, Re 132,000 (Ting et al. 2006; Kim et al. 1980)"
     reference = "Kim, Kline & Johnston 1980: mean reattachment 7.0 +- 1 h"
     parameters = {
@@ -178,7 +180,7 @@ class BackwardFacingStep(Scene):
                             "4 carry an inflow profile: raise the resolution or lower "
                             "expansion_ratio", param="resolution")
         st = self.params["averaging_start"]
-        t_end = self.__dict__.get("_t_end")  # set by check_t_end, not yet at construction
+        t_end = self._t_end  # set by check_t_end, None at construction
         if st >= 0 and t_end is not None and st >= t_end:
             raise UserError("averaging_start must come before t_end")
 

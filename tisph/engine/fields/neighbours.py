@@ -163,14 +163,16 @@ class NeighbourSearch(CellGrid, ListBuild, ListStaleness):
         # next update past the absolute criterion rebuilds; cleared by every build
         self.joined_since_build = False
 
+    def _saved_fields(self) -> dict:
+        """The Taichi fields a checkpoint holds, by name."""
+        return {"nbr": self.nbr, "nbr_count": self.nbr_count, "x_ref": self.x_ref,
+                "order": self.order, "cell_start": self.cell_start,
+                "cell_count": self.cell_count, "particle_cell": self.particle_cell}
+
     def state_dict(self) -> dict:
         """The list as it is, so that a resumed run sums in the same order."""
-        return {"nbr": self.nbr.to_numpy(), "nbr_count": self.nbr_count.to_numpy(),
-                "x_ref": self.x_ref.to_numpy(), "order": self.order.to_numpy(),
-                "cell_start": self.cell_start.to_numpy(),
-                "cell_count": self.cell_count.to_numpy(),
-                "particle_cell": self.particle_cell.to_numpy(), "builds": self.builds,
-                "joined_since_build": int(self.joined_since_build)}
+        return {**{k: f.to_numpy() for k, f in self._saved_fields().items()},
+                "builds": self.builds, "joined_since_build": int(self.joined_since_build)}
 
     def load_state_dict(self, d: dict) -> None:
         """Load a saved list. A list saved with another row width (another ``pad`` or
@@ -183,9 +185,7 @@ class NeighbourSearch(CellGrid, ListBuild, ListStaleness):
         if tuple(d["nbr"].shape) != tuple(self.nbr.shape):
             self.force_rebuild = True
             return
-        for k in ("nbr", "nbr_count", "x_ref", "order", "cell_start", "cell_count",
-                  "particle_cell"):
-            f = getattr(self, k)
+        for k, f in self._saved_fields().items():
             f.from_numpy(d[k].astype(f.to_numpy().dtype))
         self.force_rebuild = False
         self.displaced = self.far_displacement  # not saved: the most the criteria allow
