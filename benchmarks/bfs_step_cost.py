@@ -5,7 +5,7 @@ versions of the code can be compared on the same machine minutes apart (A/B):
     python benchmarks/bfs_step_cost.py TREE@integrator=kdk TREE@integrator=verlet
 
 A ``@name=value,name=value`` suffix sets scene parameters for that entry; ``launches=separate``
-runs every pass of the step as its own kernel (the baseline for ``physics/launch.py``, from
+runs every pass of the step as its own kernel (the baseline for ``engine/physics/launch.py``, from
 one tree).
 
 Each tree runs in its own Python process (a fresh Taichi): 50 warm-up steps, then the median

@@ -7,7 +7,7 @@ Closures (stated before any row ran, with their argument in ``docs/results.md``)
 - ``sps``: SPH + Smagorinsky SPS at the paper's Δ = h (C_S = 0.2) + log-law wall functions;
 - ``ml``: Prandtl's mixing length with Escudier's limit, ℓ = min(0.41 d, 0.09 δ)
   (``engine/physics/turbulence.py``), + wall functions: a RANS length fixed by the geometry.
-- ``ke``: the standard k–ε model (Launder & Spalding 1974, ``physics/k_epsilon.py``) with
+- ``ke``: the standard k–ε model (Launder & Spalding 1974, ``engine/physics/k_epsilon.py``) with
   the wall functions' log-law values on the first row: a RANS length carried by the flow.
 
 The scheme (``ACCURATE``): h = 1.6 dx, particle shifting C = 2, Taylor-corrected, along the

@@ -23,10 +23,10 @@ every pair; without the periodic minimum image (timing only); and from a compact
 (CSR: offsets + one flat array).
 
 ``pad``: the engine's ``combined_pass`` over list rows padded to a multiple of 8 slots (the
-CPU default, ``fields/neighbours.py``) against unpadded rows, on the same state; the two are
+CPU default, ``engine/fields/neighbours.py``) against unpadded rows, on the same state; the two are
 timed interleaved, round by round, and the median ratio printed.
 
-``listbuild``: the two list builds of ``fields/neighbours.py`` on the same state, timed
+``listbuild``: the two list builds of ``engine/fields/neighbours.py`` on the same state, timed
 interleaved: ``runs`` (the CPU default: 3^(d−1) runs of 3 cells, a periodic image shift per
 run, candidates tested 32 at a time into a bit mask) and ``cells`` (one cell and one
 candidate at a time, minimum image per candidate; the off-CPU build). Checks that both give

@@ -1,13 +1,13 @@
 """How much of a Table 1 row's cost the viscous time-step limit is, measured on the rows that
 ran and carried to the paper's finer N.
 
-    python benchmarks/viscous_dt_share.py --runs /work/runs/table1
+    python benchmarks/viscous_dt_share.py --runs runs/table1
 
 For every finished row in ``--runs`` (the folders ``benchmarks/bfs_table1.py`` writes): the
 time step the run took (``summary.json``: steps, simulated time, the limit that set the last
 step), and the largest eddy viscosity in the fluid, ν_T,max (the median over the snapshots of
 the second half of the run of each snapshot's maximum). From them, the viscous limit the row
-would have had at that ν_T, Δt_ν = C_ν h²/((ν + ν_T,max) s) (``physics/momentum.py``
+would have had at that ν_T, Δt_ν = C_ν h²/((ν + ν_T,max) s) (``engine/physics/momentum.py``
 ``viscous_dt``, s the Cleary stiffness), against the acoustic limit
 Δt_c = CFL h/(c_s + 1.3 U) that ``BackwardFacingStep.estimated_dt`` uses.
 

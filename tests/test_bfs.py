@@ -181,7 +181,7 @@ def test_inflow_band_and_fixed_filter_are_resolution_independent():
 
 def test_an_inlet_channel_of_fewer_than_four_particles_is_refused():
     """Expansion ratio 7.474 at 7 across H2 leaves H1/dx = 0.9 particles for the inflow
-    profile (fuzzing found it ending in a traceback in the analysis): refused before the
+    profile, which the analysis cannot read): refused before the
     run with a one-line UserError naming the count; 4 rows (resolution 6, ER 1.5) build."""
     from tisph.base.errors import UserError
 

@@ -4,11 +4,11 @@ before they start with one line. A traceback, a trip of the watch, a refusal aft
 or of several lines fails.
 
 CI's budget is small: ``TISPH_FUZZ_EXAMPLES`` drawn combinations per scene (default 1, about
-5 s each: the kernels compile anew for each model) plus the issue's BFS case, with
+5 s each: the kernels compile anew for each model) plus the wide-range BFS case, with
 derandomised draws so a failure repeats. A scene's first draw is its simplest: the defaults
 at the minimum resolution with a t_end under one step (the BFS then ends before the first
 sample of its mean field: its metrics are null with a reason). ``benchmarks/fuzz_params.py``
-runs a large budget over the wide ranges and records what it found in
+runs a large budget over the wide ranges and records its results in
 ``benchmarks/results/fuzz_params.md``.
 """
 

@@ -90,7 +90,7 @@ def test_folded_time_step_maxima_equal_a_fresh_reduction():
 @pytest.mark.parametrize("integrator", ["kdk", "verlet"])
 def test_shared_launches_equal_separate_kernels_bit_for_bit(integrator):
     """The laminar step at 10 across, 120 steps, twice from the same start: once as the step
-    runs (consecutive passes that declare a body share one launch, ``physics/launch.py``),
+    runs (consecutive passes that declare a body share one launch, ``engine/physics/launch.py``),
     once with every pass its own kernel (``step_passes``). The loops are the same loops in
     the same order, so positions, velocities and densities agree exactly, and the run did
     share launches (fewer launches than passes)."""

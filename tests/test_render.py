@@ -331,14 +331,15 @@ def test_panel_has_one_labelled_tile_per_snapshot():
 
 # ------------------------------------------------------------------ live callbacks
 class FakeModel:
-    """Just enough of tisph.engine.model.Model for Simulation.run and the render callbacks: a real
-    ParticleState whose channel flow speeds up with time."""
+    """Just enough of tisph.engine.model.Model for Simulation.run and the render callbacks: a
+    real ParticleState whose channel flow speeds up with time."""
 
     def __init__(self):
         from tisph.engine.fields.state import ParticleState
 
         self.arrays = channel_particles(0.0)
         n = len(self.arrays["x"])
+        self.dim = 2
         self.state = ParticleState(n, 2)
         self.state.from_numpy(self.arrays)
         self.h, self.dx = H, DX
@@ -373,6 +374,9 @@ def fake_scene():
 
         def solids(self):
             return SOLIDS
+
+        def build(self):
+            raise NotImplementedError("the renderer's tests build no model of this scene")
 
     return ChannelTest()
 

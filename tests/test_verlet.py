@@ -20,7 +20,7 @@ from tisph.engine.physics.momentum import ClearyViscosity
 
 def test_verlet_taylor_green_meets_the_default_targets():
     """32 x 32, t = 0.3, the scene's accurate default with the one-sweep scheme: decay-rate
-    error < 2 % (the issue's target), L2 < 3 % (the two-sweep test's bound)."""
+    error < 2 % (the scene's accuracy target), L2 < 3 % (the two-sweep test's bound)."""
     sim, m = run_scene_inline(TaylorGreen({"resolution": 32, "integrator": "verlet"}), 0.3)
     assert sim.completed
     assert m["decay_rate_error"] < 0.02

@@ -47,9 +47,10 @@ def test_poiseuille_wall_shear_per_column():
     tau = acc.sample()
     drive = 8.0 * nu * scene.reference_velocity
     rho0 = sim.model.eos.rho0
-    assert len(tau) == len(centres) == round(scene.lx / dx)
+    assert len(tau) == len(centres) == round(scene.channel_length() / dx)
     assert np.all(tau > 0)
-    assert np.sum(tau * acc.widths) == pytest.approx(0.5 * drive * rho0 * scene.lx, rel=3e-3)
+    lx = scene.channel_length()
+    assert np.sum(tau * acc.widths) == pytest.approx(0.5 * drive * rho0 * lx, rel=3e-3)
     assert np.abs(tau / tau.mean() - 1.0).max() < 1e-3
 
 

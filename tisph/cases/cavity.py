@@ -170,7 +170,7 @@ class LidDrivenCavity(Scene):
         nu = U * 1.0 / p["re"]
         wall_eff = self.make_wall(dx, U)
         # a closed box: the fluid volume is fixed, so the total particle volume may be held
-        # (``physics/volume.py``); shifting rearranges the particles and, without it, the
+        # (``engine/physics/volume.py``); shifting rearranges the particles and, without it, the
         # continuity density creeps up (4.4 % by t = 6 at Re = 1000, 40 across, measured)
         extra = [VolumeConstraint()] if p["shifting"] else []
         effects = self.fluid_effects(nu, wall_eff, extra=extra)

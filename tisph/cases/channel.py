@@ -41,13 +41,21 @@ class _Channel(Scene):
     def body_force(self, nu: float) -> list:
         return [0.0, 0.0]
 
+    def channel_length(self) -> float:
+        """The periodic length: ``length``, or enough for 12 list cells at the default h/dx
+        (the neighbour search needs several cells along a periodic axis), in whole
+        spacings."""
+        p = self.params
+        dx = 1.0 / p["resolution"]
+        lx = max(p["length"], 12.0 * dx * (1 + p["skin"]) * p["h_ratio"] / 1.3)
+        return round(lx / dx) * dx
+
     def build(self):
         p = self.params
         n = p["resolution"]
         dx, h = self.spacing_and_h(1.0, n)
         nl = self.wall_layer_count(dx, h)
-        lx = max(p["length"], 12.0 * dx * (1 + p["skin"]) * p["h_ratio"] / 1.3)
-        lx = round(lx / dx) * dx
+        lx = self.channel_length()
         fluid = lattice([0.0, 0.0], [lx, 1.0], dx)
         bottom = lattice([0.0, -nl * dx], [lx, 0.0], dx)
         top = lattice([0.0, 1.0], [lx, 1.0 + nl * dx], dx)

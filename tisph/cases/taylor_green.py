@@ -13,13 +13,13 @@ Default (what is used and why). Figures are decay_rate_error / l2_error measured
 default 50 x 50, Re = 100, c_s = 10 U, t_end = 1, f32, with one ingredient changed (measured
 with the earlier shifting coefficient 0.5 and no Taylor correction, whose result was
 0.0041 / 0.0045):
-- particle shifting (``physics/shifting.py``) against the lattice degrading at the
+- particle shifting (``engine/physics/shifting.py``) against the lattice degrading at the
   stagnation points after t ≈ 0.1. Off: 0.339 / 0.192. The default is now Sun et al.'s
   coefficient C = 2 with the Taylor correction of the shifted fields, the setting of least
   numerical viscosity (``benchmarks/results/numerical_dissipation.md``: 1.95e-5 at Re = 1e5,
   50 across, against 1.16e-4 with C = 0.5): 0.0060 / 0.0039 at Re = 100 and
   0.0039 / 0.0061 at Re = 1000.
-- the volume constraint (``physics/volume.py``). With the continuity equation the mean
+- the volume constraint (``engine/physics/volume.py``). With the continuity equation the mean
   density creeps up by 0.7 % by t = 1 on a rearranging particle set (2 % at h = 1.3 Δx), a
   uniform pressure offset that acts as a background pressure in the momentum equation. This
   was the main error left once shifting was on. Off: 0.013 / 0.012 (0.226 / 0.138 with the
@@ -28,7 +28,7 @@ with the earlier shifting coefficient 0.5 and no Taylor correction, whose result
   p_b Σ m (1/ρ_a² + 1/ρ_b²) ∇W to every particle of a disordered arrangement, which
   dissipates. 0.05 ρ0 c² (the old default): 0.171 / 0.101.
 - the Morris viscosity renormalised on the particles' actual arrangement
-  (``physics/renormalised_viscosity.py``). Calibrating on the start lattice is wrong once
+  (``engine/physics/renormalised_viscosity.py``). Calibrating on the start lattice is wrong once
   shifting has broken it up: the Cleary term calibrated that way gives 0.054 / 0.033, the
   Morris term calibrated that way with η² = 0.01 h² gives 0.020 / 0.012, and neither error
   falls with resolution.
@@ -39,7 +39,7 @@ with the earlier shifting coefficient 0.5 and no Taylor correction, whose result
   symmetry at once rather than at t ≈ 0.15. perturbation=0: 0.0004 / 0.009.
 
 Alternatives kept as options: the transport-velocity formulation (Adami, Hu & Adams 2013,
-``physics/transport_velocity.py``; ``transport_velocity=on shifting=off``) gives
+``engine/physics/transport_velocity.py``; ``transport_velocity=on shifting=off``) gives
 0.0061 / 0.0058. With summation density instead (``density=summation``) it gives
 0.021 / 0.034, because the summation density is noisier.
 """

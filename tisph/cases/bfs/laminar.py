@@ -18,7 +18,7 @@ The upper-wall eddy appears near Re_D = 400 at this expansion ratio (Biswas et a
 
 The scheme: h = 1.6 dx and particle shifting with Sun et al.'s coefficient and the Taylor
 correction (the levers on the dissipation, ``docs/results.md``), along the walls only and
-not next to the inflow buffer (``physics/shifting.py``), the Morris viscous term, the inflow
+not next to the inflow buffer (``engine/physics/shifting.py``), the Morris viscous term, the inflow
 buffer's density following the fluid (``inlet_density``).
 No turbulence model, no wall function, no inflow turbulence.
 

@@ -328,7 +328,7 @@ class BackwardFacingStep(Scene):
     def eddy_viscosity(self, h: float):
         """The turbulence closure: Smagorinsky SPS (``sps``), the mixing length
         (``mixing_length``, walls from ``cases/bfs/walls.py``), k–ε (``k_epsilon``,
-        ``physics/k_epsilon.py``) or none."""
+        ``engine/physics/k_epsilon.py``) or none."""
         p = self.params
         if p["sps"]:
             return SmagorinskyViscosity(p["cs"], self.filter_delta(h))

@@ -1,6 +1,6 @@
 """The uniform cell grid of the neighbour search: cell geometry (minimum image, periodic
 wrap, cell of a position) and the counting sort that bins particles by cell (serial on the
-CPU, blocked-parallel with an in-cell insertion sort elsewhere; ``fields/neighbours.py``
+CPU, blocked-parallel with an in-cell insertion sort elsewhere; ``engine/fields/neighbours.py``
 describes both). A mixin of :class:`~tisph.engine.fields.neighbours.NeighbourSearch`, whose
 ``__init__`` allocates the fields used here."""
 

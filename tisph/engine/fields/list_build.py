@@ -1,6 +1,6 @@
 """The Verlet list built on the cell grid: the CPU's run-wise, bit-masked build and the
 one-candidate build used off the CPU, with the padded rows the sweeps vectorize over
-(``fields/neighbours.py`` describes both). A mixin of
+(``engine/fields/neighbours.py`` describes both). A mixin of
 :class:`~tisph.engine.fields.neighbours.NeighbourSearch`."""
 
 import taichi as ti

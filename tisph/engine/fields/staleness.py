@@ -1,6 +1,6 @@
 """When the Verlet list must be rebuilt: the absolute criterion (the largest displacement
 against half the skin) and the relative one (per-cell boxes of the displacements since the
-build, bounded for cells at most two apart; ``fields/neighbours.py``). A mixin of
+build, bounded for cells at most two apart; ``engine/fields/neighbours.py``). A mixin of
 :class:`~tisph.engine.fields.neighbours.NeighbourSearch`."""
 
 import math

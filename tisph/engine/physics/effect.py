@@ -48,7 +48,7 @@ class Pass:
     tracks_displacement: bool = False
     # the pass's whole loops as a ``ti.func`` called as ``body(dt)``: consecutive passes that
     # declare one run in a single launch, their loops still one after the other
-    # (``physics/launch.py``)
+    # (``engine/physics/launch.py``)
     body: Callable | None = None
 
 

@@ -77,7 +77,7 @@ class StepReductions:
     cfl_stable_max = CFL_STABLE_MAX
     fused_reductions = False  # True when the rate sweep wrote ``red`` itself
     # whether the scheme runs the effects' per-particle updates inside its own loops; if
-    # not, the model runs each stage's as a pass (``physics/pointwise.py``)
+    # not, the model runs each stage's as a pass (``engine/physics/pointwise.py``)
     folds_particle_updates = False
 
     # ---- the step as an ordered list of named passes: ``step`` runs them, ``pipeline``
@@ -90,7 +90,7 @@ class StepReductions:
 
     def launches(self, model) -> list[Pass]:
         """The step as it runs: ``step_passes``, consecutive passes that declare a body
-        sharing one launch (``physics/launch.py``)."""
+        sharing one launch (``engine/physics/launch.py``)."""
         return share_launches(self.step_passes(model))
 
     def step(self, model, dt: float) -> None:

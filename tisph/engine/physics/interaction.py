@@ -111,7 +111,7 @@ class FusedInteraction:
 
     @ti.func
     def combined_body(self, dt):
-        """Every pair term in one sweep (the one-sweep leapfrog, ``physics/verlet.py``): the
+        """Every pair term in one sweep (the one-sweep leapfrog, ``engine/physics/verlet.py``): the
         density rate, the velocity gradient and the acceleration at the same state. The
         dissipative terms read the previous level themselves (``model.dissipation_*``)."""
         s = self.state

@@ -1,5 +1,5 @@
 """The per-particle updates of one stage as one loop, for an integrator that does not fold
-them into loops of its own (``physics/effect.py``: ``ParticleUpdate``).
+them into loops of its own (``engine/physics/effect.py``: ``ParticleUpdate``).
 
 The two-sweep integrator runs the ``after_density`` updates inside its density update and
 the ``after_kick`` ones inside its closing kick; the one-sweep leapfrog, whose density and

@@ -2,7 +2,7 @@
 (pressure, viscous, repulsive, wall function), for drag and lift metrics.
 
 In SPH a wall particle b acts on a fluid particle a only through the pair terms of the
-momentum equation (paper eq. 3; ``physics/momentum.py``, ``physics/walls.py``,
+momentum equation (paper eq. 3; ``engine/physics/momentum.py``, ``engine/physics/walls.py``,
 ``engine/physics/wall_function.py``): m_a a_ab is the force of b on a. The fluid then pushes
 the body B with the opposite force (Newton's third law, which the symmetric pair forms obey):
 
