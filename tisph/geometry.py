@@ -3,20 +3,5 @@ fills, wall layers with their normals, and the :class:`Layout` that gathers them
 scene's particle arrays (``from tisph.geometry import Box, Layout, fill``). Plain numpy: no
 Taichi."""
 
-from tisph.services.geometry import (  # noqa: F401
-    FACES,
-    Ball,
-    Box,
-    Layout,
-    Mesh,
-    Polygon,
-    Shape,
-    Walls,
-    __all__,
-    channel_walls,
-    fill,
-    nodes,
-    tank_walls,
-    walls_around,
-    walls_inside,
-)
+from tisph.services.geometry import *  # noqa: F403  (the same names)
+from tisph.services.geometry import __all__  # noqa: F401

@@ -99,14 +99,15 @@ CAUSES = {
     "dt_collapse": "the time step collapsed below 1e-3 of its first value",
     "energy_growth": "kinetic energy grew without a source",
 }
-#: the mends each check suggests, in order: a parameter to move, and the direction
+#: the mends each check suggests, in order: a parameter and the way to move it (+1 raise, -1
+#: lower; a switch: on), or a free-text check (direction 0)
 REMEDIES = {
-    "non_finite": ("cfl-", "dt_limiter+", "resolution+"),
-    "density_band": ("cs_factor+", "cfl-", "density_diffusion+"),
-    "inside_solid": ("wall_layers+", "cfl-"),
-    "outside_domain": ("cfl-", "open boundaries/body force"),
-    "dt_collapse": ("cfl-", "resolution+"),
-    "energy_growth": ("cfl-", "cs_factor+", "density_diffusion+"),
+    "non_finite": (("cfl", -1), ("dt_limiter", +1), ("resolution", +1)),
+    "density_band": (("cs_factor", +1), ("cfl", -1), ("density_diffusion", +1)),
+    "inside_solid": (("wall_layers", +1), ("cfl", -1)),
+    "outside_domain": (("cfl", -1), ("open boundaries/body force", 0)),
+    "dt_collapse": (("cfl", -1), ("resolution", +1)),
+    "energy_growth": (("cfl", -1), ("cs_factor", +1), ("density_diffusion", +1)),
 }
 
 
@@ -116,27 +117,20 @@ def remedies(check: str, params: dict, specs: dict | None = None) -> list[str]:
     limit its :class:`~tisph.base.params.Param` in ``specs`` allows is left out."""
     specs = specs or {}
     out = []
-    for r in REMEDIES[check]:
-        name, sign = r[:-1], r[-1]
-        if sign not in "+-":
-            out.append(f"check the {r}")
-            continue
-        if name == "resolution":
-            out.append("raise the resolution" + (f" (now {params['resolution']})"
-                                                 if "resolution" in params else ""))
-            continue
-        if name not in params:
-            continue
-        value = params[name]
-        if isinstance(value, bool):
-            if not value and sign == "+":
+    for name, way in REMEDIES[check]:
+        value = params.get(name)
+        if way == 0:
+            out.append(f"check the {name}")
+        elif name == "resolution":
+            out.append("raise the resolution" + ("" if value is None else f" (now {value})"))
+        elif isinstance(value, bool):
+            if not value:
                 out.append(f"--set {name}=on")
-            continue
-        spec = specs.get(name)
-        limit = None if spec is None else (spec.max if sign == "+" else spec.min)
-        if limit is not None and value == limit:
-            continue
-        out.append(f"{'raise' if sign == '+' else 'lower'} --set {name} (now {value:g})")
+        elif value is not None:
+            spec = specs.get(name)
+            limit = None if spec is None else (spec.max if way > 0 else spec.min)
+            if value != limit:
+                out.append(f"{'raise' if way > 0 else 'lower'} --set {name} (now {value:g})")
     return out
 
 
