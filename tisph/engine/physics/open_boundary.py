@@ -40,6 +40,7 @@ import numpy as np
 import taichi as ti
 
 from tisph.base.errors import InstabilityError
+from tisph.engine.fields.blocked import BlockedScan
 from tisph.engine.fields.state import FLUID, INLET, OUTLET, SPARE
 from tisph.engine.physics.effect import Effect, ParticleUpdate, Pass
 
@@ -104,6 +105,8 @@ class OpenBoundary(Effect):
         self.inlet_rho = ti.field(model.state.dtype, shape=())
         self.rho_in_filtered = ti.field(ti.f64, shape=())
         self.slab_sum = ti.field(ti.f64, shape=2)  # density sum and count of the inlet slab
+        self.crossed = ti.field(ti.i8, shape=st.n)  # inflow particles past x_in this step
+        self.scan = BlockedScan(st.n)
 
     def setup(self, model) -> None:
         self.state = model.state
@@ -216,53 +219,88 @@ class OpenBoundary(Effect):
 
     @ti.func
     def _inlet_slab_mean(self):
-        # serial, like the volume sum: the same order on every run (bit-reproducible)
+        # blocked (engine/fields/blocked.py): parallel, and the same sum on every run
         s = self.state
         ax = ti.static(self.axis)
-        self.slab_sum[0] = 0.0
-        self.slab_sum[1] = 0.0
-        ti.loop_config(serialize=True)
-        for i in range(s.n):
-            if s.kind[i] == FLUID and s.x[i][ax] < self.x_in + self.slab:
-                self.slab_sum[0] += ti.cast(s.rho[i], ti.f64)
-                self.slab_sum[1] += 1.0
+        scan = self.scan
+        for b in range(scan.blocks):
+            t = ti.cast(0.0, ti.f64)
+            c = 0
+            for i in range(scan.lo(b), scan.hi(b)):
+                if s.kind[i] == FLUID and s.x[i][ax] < self.x_in + self.slab:
+                    t += ti.cast(s.rho[i], ti.f64)
+                    c += 1
+            scan.partial[b] = t
+            scan.count[b] = c
+        scan.total_partial()
+        scan.exclusive_scan()
+        self.slab_sum[0] = scan.sum[None]
+        self.slab_sum[1] = ti.cast(scan.total[None], ti.f64)
 
     @ti.func
     def _collect_spares(self):
-        # serial (like the binning scatter): the same spare goes to the same inflow particle
-        # on every run, so runs and resumed runs are bit-reproducible
-        ti.loop_config(serialize=True)
-        for i in range(self.state.n):
-            if self.state.kind[i] == SPARE:
-                slot = ti.atomic_add(self.counters[0], 1)
-                self.spare_list[slot] = i
+        # a blocked compaction (engine/fields/blocked.py): the spares in index order, as a
+        # serial loop lists them, so the same spare goes to the same inflow particle on every
+        # run and resumed runs are bit-reproducible
+        s = self.state
+        scan = self.scan
+        for b in range(scan.blocks):
+            c = 0
+            for i in range(scan.lo(b), scan.hi(b)):
+                if s.kind[i] == SPARE:
+                    c += 1
+            scan.count[b] = c
+        scan.exclusive_scan()
+        for b in range(scan.blocks):
+            slot = scan.start[b]
+            for i in range(scan.lo(b), scan.hi(b)):
+                if s.kind[i] == SPARE:
+                    self.spare_list[slot] = i
+                    slot += 1
+        self.counters[0] = scan.total[None]
 
     @ti.func
     def _inflow(self):
+        # the inflow particles that crossed x_in take consecutive slots in index order (a
+        # blocked compaction, as ``_collect_spares``); the crossing is marked first, since the
+        # refill turns spares (anywhere in the index range) into inflow particles
         s = self.state
         ax = ti.static(self.axis)
-        ti.loop_config(serialize=True)
-        for i in range(s.n):
-            if s.kind[i] == INLET and s.x[i][ax] >= self.x_in:
-                slot = ti.atomic_add(self.counters[1], 1)
-                if slot < self.counters[0]:
-                    j = self.spare_list[slot]
-                    x = s.x[i]
-                    x[ax] -= self.length
-                    s.x[j] = x
-                    self.nbrs.x_ref[j] = x
-                    s.v[j] = s.v[i]
-                    self.target[j] = self.target[i]
-                    s.rho[j] = s.rho[i]
-                    s.p[j] = s.p[i]
-                    s.m[j] = s.m[i]
-                    s.drho[j] = 0.0
-                    s.acc[j] = ti.Vector.zero(float, s.dim)
-                    s.kind[j] = INLET
-                    s.kind[i] = FLUID
-                    ti.atomic_add(self.counters[2], 1)
-                else:
-                    ti.atomic_add(self.counters[4], 1)
+        scan = self.scan
+        for b in range(scan.blocks):
+            c = 0
+            for i in range(scan.lo(b), scan.hi(b)):
+                crossed = 0
+                if s.kind[i] == INLET and s.x[i][ax] >= self.x_in:
+                    crossed = 1
+                    c += 1
+                self.crossed[i] = crossed
+            scan.count[b] = c
+        scan.exclusive_scan()
+        self.counters[1] = scan.total[None]
+        for b in range(scan.blocks):
+            slot = scan.start[b]
+            for i in range(scan.lo(b), scan.hi(b)):
+                if self.crossed[i]:
+                    if slot < self.counters[0]:
+                        j = self.spare_list[slot]
+                        x = s.x[i]
+                        x[ax] -= self.length
+                        s.x[j] = x
+                        self.nbrs.x_ref[j] = x
+                        s.v[j] = s.v[i]
+                        self.target[j] = self.target[i]
+                        s.rho[j] = s.rho[i]
+                        s.p[j] = s.p[i]
+                        s.m[j] = s.m[i]
+                        s.drho[j] = 0.0
+                        s.acc[j] = ti.Vector.zero(float, s.dim)
+                        s.kind[j] = INLET
+                        s.kind[i] = FLUID
+                        ti.atomic_add(self.counters[2], 1)
+                    else:
+                        ti.atomic_add(self.counters[4], 1)
+                    slot += 1
 
     @ti.kernel
     def _outflow_velocity(self):
@@ -330,7 +368,8 @@ class OpenBoundary(Effect):
     @ti.kernel
     def _conveyor(self, dt: float, ramp: float, t: float, follow: ti.f64):
         """The buffers' whole step in one launch: the inlet density, then the moves and
-        kind changes (parallel), then the spares' refill of the inflow buffer (serial)."""
+        kind changes, then the spares' refill of the inflow buffer (blocked compactions), all
+        parallel over particles."""
         if ti.static(self.inlet_density == "fluid_mean"):
             self._follow_inlet_density(follow)
         self._outflow(dt, ramp, t)

@@ -19,11 +19,13 @@ With ``relaxation_time`` τ > 0 the factor is applied as (V/V0)^(Δt/τ): the vo
 relaxes over τ instead of being removed at once, which filters the one-particle jumps of V
 as particles cross an open boundary (used by the BFS, whose particle packing otherwise
 drifts: a 10-across run gained 10 % of its fluid in 155 time units and ran out of spares).
-The sum is serial, so runs stay bit-reproducible."""
+The sum runs in parallel over fixed blocks of particles, added in block order
+(``engine/fields/blocked.py``), so runs stay bit-reproducible on any thread count."""
 
 
 import taichi as ti
 
+from tisph.engine.fields.blocked import BlockedScan
 from tisph.engine.fields.state import FLUID
 from tisph.engine.physics.effect import Effect, Pass
 
@@ -41,7 +43,7 @@ class VolumeConstraint(Effect):
     def setup(self, model) -> None:
         self.state = model.state
         self.lagged = model.state.has("rho_prev")
-        self.vol = ti.field(ti.f64, shape=())
+        self.scan = BlockedScan(model.state.n)
         self.volume0 = self._volume()
         if not self.volume0 > 0:
             raise ValueError("volume_constraint needs fluid particles")
@@ -49,11 +51,14 @@ class VolumeConstraint(Effect):
     @ti.func
     def _sum_volume(self):
         s = self.state
-        self.vol[None] = 0.0
-        ti.loop_config(serialize=True)
-        for i in range(s.n):
-            if s.kind[i] == FLUID:
-                self.vol[None] += ti.cast(s.m[i] / s.rho[i], ti.f64)
+        scan = self.scan
+        for b in range(scan.blocks):  # parallel over blocks, in index order inside each
+            t = ti.cast(0.0, ti.f64)
+            for i in range(scan.lo(b), scan.hi(b)):
+                if s.kind[i] == FLUID:
+                    t += ti.cast(s.m[i] / s.rho[i], ti.f64)
+            scan.partial[b] = t
+        scan.total_partial()
 
     @ti.kernel
     def _sum(self):
@@ -61,14 +66,14 @@ class VolumeConstraint(Effect):
 
     def _volume(self) -> float:
         self._sum()
-        return float(self.vol[None])
+        return float(self.scan.sum[None])
 
     @ti.kernel
     def _constrain(self, exponent: ti.f64, volume0: ti.f64):
-        """The serial sum, the factor (V/V0)^exponent and the scaling, in one launch."""
+        """The blocked sum, the factor (V/V0)^exponent and the scaling, in one launch."""
         s = self.state
         self._sum_volume()
-        f = ti.cast((self.vol[None] / volume0) ** exponent, s.dtype)
+        f = ti.cast((self.scan.sum[None] / volume0) ** exponent, s.dtype)
         for i in range(s.n):
             if s.kind[i] == FLUID:
                 s.rho[i] *= f
