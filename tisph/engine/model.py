@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import taichi as ti
 
+from tisph.engine.fields.host_scalars import HostScalars
 from tisph.engine.fields.neighbours import NeighbourSearch
 from tisph.engine.fields.state import KIND_NAMES, ParticleState
 from tisph.engine.physics.effect import STAGES, UPDATE_STAGES, Effect
@@ -94,10 +95,13 @@ class Model:
         if isinstance(self.wall, NoWall):
             self.wall.state = self.state
         self.turbulence = spec.turbulence if spec.turbulence is not None else NoTurbulence()
+        # the scalars the host reads each step, fetched once at its end
+        self.host = HostScalars()
         d = spec.domain
         self.nbrs = NeighbourSearch(self.state, d.lo, d.hi, d.periodic, self.kernel.support,
                                     spec.dx, skin=spec.skin, reorder=spec.reorder,
                                     pad=spec.list_pad, criterion=spec.list_criterion)
+        self.nbrs.watch_scalars(self.host)
         if spec.integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator {spec.integrator!r}: "
                              f"{', '.join(INTEGRATORS)}")
@@ -159,6 +163,8 @@ class Model:
             pterms += e.particle_terms()
             gterms += e.velocity_gradient_terms()
         self.interaction = FusedInteraction(self, dterms, fterms, pterms, gterms)
+        # whether the movers after the drift fold their displacements into the list's test
+        self.tracked = all(p.tracks_displacement for p in self.stage_passes["post_drift"])
         self.dt = None
         self.reductions = {}
         self.primed = False
@@ -171,9 +177,31 @@ class Model:
         self.primed = True
 
     def next_dt(self) -> float:
+        """The step's end: its scalars fetched from the device in one transfer, read by the
+        list and the effects, the next Δt, and whether the next step can skip the list's
+        staleness test (``NeighbourSearch.plan``)."""
         self.reductions = self.integrator.reductions()
+        self.nbrs.after_step(self.host, self.tracked)
+        for e in self.effects:
+            e.after_step(self.host)
         self.dt = self.limiter(self.reductions)
+        self.nbrs.plan(self.displacement_bound(self.dt))
         return self.dt
+
+    def displacement_bound(self, dt: float) -> float | None:
+        """The most any particle can move in the next step of length ``dt`` (None: unknown).
+        The fluid's drift moves it by Δt v + ½Δt² a in either scheme (kick-drift-kick:
+        Δt (v^n + ½Δt a^n); leapfrog: Δt v^n + ½Δt² a^n), bounded by the step's maxima; the
+        movers after the drift declare theirs (``Effect.displacement_bound``)."""
+        if not self.tracked:
+            return None
+        r = self.reductions
+        bound = dt * (r["v_max"] + 0.5 * dt * r["a_max"])
+        for e in self.effects:
+            bound = e.displacement_bound(self.host, dt, bound)
+            if bound is None:
+                return None
+        return bound
 
     def step(self, dt: float) -> None:
         self.integrator.step(self, dt)

@@ -143,14 +143,13 @@ class ListBuild:
             mask |= ti.select(near, ti.u32(1) << ti.u32(t), ti.u32(0))
         return mask
 
-    def build(self) -> None:
-        """Bin, optionally reorder the particle state by cell, and rebuild the Verlet list."""
+    def build(self, check: bool = True) -> None:
+        """Bin, optionally reorder the particle state by cell, and rebuild the Verlet list.
+        ``check``: read the off-box and overflow flags now (else the step's end does, from
+        the host scalars: ``check_build``)."""
         self.bin()
-        off = int(self.outside[None])
-        if off:
-            raise RuntimeError(
-                f"particle {off - 1} lies outside the box on a periodic axis: whatever moves "
-                "particles must bring them back into [lo, hi) with NeighbourSearch.wrap")
+        if check:
+            self._check_outside(int(self.outside[None]))
         if self.reorder:
             self.state.permute(self.order)
             self._after_permute()
@@ -160,7 +159,23 @@ class ListBuild:
         self.joined_since_build = False
         self.displaced = 0.0
         self.slack = None
-        over = int(self.overflow[None])
+        self.built_this_step = True
+        if check:
+            self._check_overflow(int(self.overflow[None]))
+
+    def check_build(self, outside: int, overflow: int) -> None:
+        """The flags of the last build, read with the step's other scalars."""
+        self._check_outside(outside)
+        self._check_overflow(overflow)
+
+    @staticmethod
+    def _check_outside(off: int) -> None:
+        if off:
+            raise RuntimeError(
+                f"particle {off - 1} lies outside the box on a periodic axis: whatever moves "
+                "particles must bring them back into [lo, hi) with NeighbourSearch.wrap")
+
+    def _check_overflow(self, over: int) -> None:
         if over:
             from tisph.base.errors import InstabilityError
 

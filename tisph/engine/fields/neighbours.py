@@ -162,6 +162,28 @@ class NeighbourSearch(CellGrid, ListBuild, ListStaleness):
         # set by whatever puts a particle where the lists do not hold it (OpenBoundary); the
         # next update past the absolute criterion rebuilds; cleared by every build
         self.joined_since_build = False
+        # the host scalars that count particles joining the flow this step (``joins_from``)
+        self.join_slots: list[str] = []
+        self.host = None
+        # set at the end of a step when the next step's displacements cannot make the list
+        # stale (``plan``): its update then reads nothing from the device
+        self.fresh_next = False
+        self.built_this_step = False
+
+    def watch_scalars(self, host) -> None:
+        """Name the list's per-step scalars to the model's host scalars: the largest
+        displacement since the build, the last step's largest move, and the build's
+        off-box particle and overflow, all read once at the end of the step."""
+        self.host = host
+        host.watch("nbrs.max_disp", self.max_disp)
+        host.watch("nbrs.step_disp", self.step_disp)
+        host.watch("nbrs.outside", self.outside)
+        host.watch("nbrs.overflow", self.overflow)
+
+    def joins_from(self, slot: str) -> None:
+        """A host scalar that counts particles put where the lists do not hold them this
+        step (recycled spares): when non-zero, ``joined_since_build`` is set."""
+        self.join_slots.append(slot)
 
     def _saved_fields(self) -> dict:
         """The Taichi fields a checkpoint holds, by name."""
@@ -190,6 +212,7 @@ class NeighbourSearch(CellGrid, ListBuild, ListStaleness):
         self.force_rebuild = False
         self.displaced = self.far_displacement  # not saved: the most the criteria allow
         self.slack = None
+        self.fresh_next = False
 
     def describe(self) -> dict:
         return {"cells": self.ncell, "cell_size": self.cell, "list_radius": self.radius,

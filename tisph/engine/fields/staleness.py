@@ -100,18 +100,64 @@ class ListStaleness:
         ``_relative_stale`` (0.8 ms at 160k particles in a slow hour) before it rebuilds,
         unless a tracking mover's slack says the last test still holds. A particle that
         joined the flow since the build (``joined_since_build``) is in no list near where it
-        is: past the absolute criterion the list is rebuilt without a test."""
-        disp = float(self.max_disp[None]) if tracked else self._max_displacement()
+        is: past the absolute criterion the list is rebuilt without a test.
+
+        When the last step's end found that this step cannot make the list stale
+        (``plan``), nothing is read from the device: the step's end accounts for it."""
+        self.built_this_step = False
+        if self.fresh_next and not self.force_rebuild:
+            return False
+        if tracked:
+            if self.host is not None:  # this step's moves and joins, in one read
+                h = self.host.fetch()
+                disp, step = h["nbrs.max_disp"], h["nbrs.step_disp"]
+                if any(h[k] for k in self.join_slots):
+                    self.joined_since_build = True
+            else:
+                disp, step = float(self.max_disp[None]), float(self.step_disp[None])
+        else:
+            disp, step = self._max_displacement(), 0.0
         if tracked and self.slack is not None:  # every step since the test spends slack
-            self.slack -= 2.0 * float(self.step_disp[None])
+            self.slack -= 2.0 * step
         stale = self.force_rebuild or 2.0 * disp > self.skin
         if stale and not self.force_rebuild and self.criterion == "relative":
             stale = self.joined_since_build or self._relative_stale_since(tracked, disp)
         if stale:
-            self.build()
+            self.build(check=self.host is None)
             return True
         self.displaced = disp
         return False
+
+    def after_step(self, host, tracked: bool) -> None:
+        """The step's end, from the fetched scalars: the last build's flags, and for a step
+        whose update read nothing, its joins, slack and displacement."""
+        self.check_build(int(host["nbrs.outside"]), int(host["nbrs.overflow"]))
+        if not self.fresh_next or self.force_rebuild:
+            return  # the update read and accounted for this step
+        if not self.built_this_step and any(host[k] for k in self.join_slots):
+            self.joined_since_build = True
+        if tracked and self.slack is not None:
+            self.slack -= 2.0 * host["nbrs.step_disp"]
+        self.displaced = host["nbrs.max_disp"]
+
+    def plan(self, bound: float | None) -> None:
+        """Whether the next step can skip its staleness test: its particles move at most
+        ``bound`` (None: unknown), so the list stays fresh if 2 (max|d| + bound) ≤ skin, or
+        under the relative criterion if the slack left covers 2 bound and the far limit
+        holds, and no particle can join the flow (a join makes the test rebuild). The same
+        decision the test would make after the step, made before it; the bound carries a
+        1 % margin for the rounding of the positions."""
+        self.fresh_next = False
+        if bound is None or self.force_rebuild or self.host is None:
+            return
+        d = self.host["nbrs.max_disp"] if not self.built_this_step else 0.0
+        b = 1.01 * bound + 1e-6 * self.skin
+        if 2.0 * (d + b) <= self.skin:
+            self.fresh_next = True
+        elif (self.criterion == "relative" and not self.join_slots
+              and self.slack is not None and self.slack - 2.0 * b >= 0.0
+              and d + b <= self.far_displacement):
+            self.fresh_next = True
 
     def _relative_stale_since(self, tracked: bool, disp: float) -> bool:
         """The relative test, run only when the slack it left has been used up: a step

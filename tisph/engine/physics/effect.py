@@ -104,6 +104,18 @@ class Effect:
     def dt_limits(self) -> list:
         return []
 
+    def after_step(self, host) -> None:
+        """Read this step's device scalars (``engine/fields/host_scalars.py``, fetched once
+        at the end of every step): counters, checks that stop the run. Nothing by default."""
+
+    def displacement_bound(self, host, dt: float, moved: float) -> float | None:
+        """The most any particle can move in the next step, of length ``dt``, once this
+        effect's passes have run, given ``moved``, the bound before them (the drift's, and
+        the effects' before this one), from the scalars fetched at the end of this step.
+        ``moved`` for an effect that moves no particle (the default); None when it cannot
+        say, and the neighbour list is then checked on the device state every step."""
+        return None if any(p.stage == "post_drift" for p in self.passes()) else moved
+
     def diagnostics(self) -> dict:
         """Figures of the finished run that a scene reports in its metrics (the wall
         function's largest y+, say); none by default."""

@@ -55,6 +55,9 @@ class StepReductions:
         self.nbrs = model.nbrs
         self.turbulence = model.turbulence
         self.red = ti.field(model.state.dtype, shape=3)
+        self.host = model.host
+        for k, name in enumerate(("v_max", "a_max", "nu_t_max")):
+            self.host.watch(f"step.{name}", self.red, k)
         self._launches: list[Pass] | None = None  # the step's launches, fixed at first use
 
     @ti.kernel
@@ -117,9 +120,10 @@ class StepReductions:
         sweep folded them in (after a checkpoint is loaded, say)."""
         if fresh or not self.fused_reductions:
             self._reduce()
-        # three element reads cost 0.03 ms, a to_numpy() 0.19 ms (measured): every step
-        red = self.red
-        return {"v_max": float(red[0]), "a_max": float(red[1]), "nu_t_max": float(red[2])}
+        # read with the step's other scalars, in one transfer (engine/fields/host_scalars.py)
+        h = self.host.fetch()
+        return {"v_max": h["step.v_max"], "a_max": h["step.a_max"],
+                "nu_t_max": h["step.nu_t_max"]}
 
 
 @ti.data_oriented

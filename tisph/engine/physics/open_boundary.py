@@ -105,8 +105,15 @@ class OpenBoundary(Effect):
         self.inlet_rho = ti.field(model.state.dtype, shape=())
         self.rho_in_filtered = ti.field(ti.f64, shape=())
         self.slab_sum = ti.field(ti.f64, shape=2)  # density sum and count of the inlet slab
-        self.crossed = ti.field(ti.i8, shape=st.n)  # inflow particles past x_in this step
+        self.crossed = ti.field(ti.i32, shape=st.n)  # inflow particles past x_in this step
         self.scan = BlockedScan(st.n)
+        # the fastest any buffer particle can move in the next step (its displacement bound)
+        self.buffer_speed = ti.field(ti.f64, shape=())
+        host = model.host
+        for k, name in enumerate(("spares", "used", "in", "out", "shortage")):
+            host.watch(f"{self.name}.{name}", self.counters, k)
+        host.watch(f"{self.name}.buffer_speed", self.buffer_speed)
+        model.nbrs.joins_from(f"{self.name}.in")
 
     def setup(self, model) -> None:
         self.state = model.state
@@ -150,6 +157,7 @@ class OpenBoundary(Effect):
         self.mode_dir.from_numpy(d.astype(np.float32))
         self.mode_phase.from_numpy(rng.uniform(0, 2 * np.pi, n).astype(np.float32))
         self.mode_amp.from_numpy(np.full(n, amp, np.float32))
+        self.fluctuation_bound = float(n * np.float32(amp))  # |u'| <= sum of the amplitudes
 
     @ti.func
     def fluctuation(self, x, t):
@@ -308,9 +316,20 @@ class OpenBoundary(Effect):
 
     @ti.func
     def _outflow_velocity_body(self, dt):
+        """The outflow buffer's velocity; and the fastest a buffer particle can move in the
+        next step: an outflow particle at this velocity, an inflow particle at its target
+        velocity (the ramp is at most 1) plus the synthetic turbulence at its largest (the
+        modes' amplitudes summed, times the wall damping where it exceeds 1)."""
         s = self.state
         ax = ti.static(self.axis)
+        wmax = 0.0  # kernel-scope: reduced per thread
         for i in range(s.n):
+            if s.kind[i] == INLET:
+                u = self.target[i].norm()
+                if ti.static(self.intensity > 0):
+                    damp = ti.max(1.0, (u / self.u_ref) ** self.wall_damping)
+                    u += self.fluctuation_bound * damp
+                ti.atomic_max(wmax, u)
             if s.kind[i] == OUTLET:
                 sw = 0.0
                 sr = 0.0
@@ -331,6 +350,8 @@ class OpenBoundary(Effect):
                 else:
                     v[ax] = ti.max(v[ax], self.min_out)
                 s.v[i] = v
+                ti.atomic_max(wmax, v.norm())
+        self.buffer_speed[None] = ti.cast(wmax, ti.f64)
 
     @ti.func
     def _sponge(self, i, dt):
@@ -385,17 +406,28 @@ class OpenBoundary(Effect):
         self.time += dt
         ramp = 1.0 if self.ramp_time <= 0 else min(1.0, self.time / self.ramp_time)
         self._conveyor(dt, ramp, self.time, min(1.0, dt / self.inlet_tau))
-        # element reads, not to_numpy() (0.19 ms, this runs every step)
-        c = self.counters
-        self.total_in += int(c[2])
-        self.total_out += int(c[3])
-        if int(c[2]):  # the refilled spares are in no list near the inflow buffer's far end
-            self.nbrs.joined_since_build = True
-        if int(c[4]):
+
+    def after_step(self, host) -> None:
+        """The step's counts of particles in and out, and a shortage of spares, from the
+        counters the conveyor wrote (read at the end of the step, with the other scalars;
+        a particle refilled from the spares is in no list: the list learns it through
+        ``NeighbourSearch.joins_from``)."""
+        n = self.name
+        self.total_in += int(host[f"{n}.in"])
+        self.total_out += int(host[f"{n}.out"])
+        short = int(host[f"{n}.shortage"])
+        if short:
             raise InstabilityError(
-                f"open boundary: no spare particle left for {int(c[4])} inflow particles "
-                f"(had {int(c[0])}); the domain is accumulating mass — check the outlet or "
-                "raise spare_fraction", {"check": "spare_exhaustion", "count": int(c[4])})
+                f"open boundary: no spare particle left for {short} inflow particles "
+                f"(had {int(host[f'{n}.spares'])}); the domain is accumulating mass — check "
+                "the outlet or raise spare_fraction",
+                {"check": "spare_exhaustion", "count": short})
+
+    def displacement_bound(self, host, dt: float, moved: float) -> float:
+        """The buffers move only their own particles, which the drift does not move, at most
+        ``buffer_speed`` × dt in the next step (fluid that turns into a buffer particle moved
+        with the fluid, and a refilled spare starts at its reference point)."""
+        return max(moved, dt * host[f"{self.name}.buffer_speed"])
 
     def passes(self):
         return [Pass("open_boundaries", "post_drift", self._step,

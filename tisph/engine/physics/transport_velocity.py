@@ -73,6 +73,8 @@ class TransportVelocity(Effect):
         self.kernel = model.kernel
         self.h = model.h
         self.amax = ti.field(model.state.dtype, shape=())
+        model.host.watch(f"{self.name}.amax", self.amax)
+        self.host = model.host
 
     # ------------------------------------------------------------ passes
     @ti.kernel
@@ -134,7 +136,7 @@ class TransportVelocity(Effect):
         return [("transport", self._dt)]
 
     def _dt(self, model, reductions):
-        a = float(self.amax[None])
+        a = self.host[f"{self.name}.amax"]
         if a <= 0:
             return float("inf")
         return self.dt_coefficient * math.sqrt(self.h / a)
