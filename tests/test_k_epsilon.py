@@ -132,3 +132,18 @@ def test_inflow_turbulence_of_a_stream():
     assert eps == pytest.approx(5.39e-4, rel=1e-3)
     with pytest.raises(ValueError):
         inflow_turbulence(0.0, 1.0, 0.07)
+
+
+def test_hydraulic_diameter_of_channel_duct_and_pipe():
+    """D_h = 4A/P by hand: a 2D channel of height H (walls on two sides per unit width,
+    P = 2) has 2H; a square duct of side H (A = H², P = 4H) has H; a circular pipe of radius
+    r (A = πr², P = 2πr) has 2r. The inflow length is 0.07 D_h (exact to rounding)."""
+    import math
+
+    from tisph.engine.physics.k_epsilon import hydraulic_diameter, inflow_length
+
+    assert hydraulic_diameter(0.5, None) == 1.0
+    assert math.isclose(hydraulic_diameter(0.3 ** 2, 4 * 0.3), 0.3, rel_tol=1e-15)
+    assert math.isclose(hydraulic_diameter(math.pi * 0.2 ** 2, 2 * math.pi * 0.2), 0.4,
+                        rel_tol=1e-15)
+    assert math.isclose(inflow_length(2.0), 0.14, rel_tol=1e-15)

@@ -1,7 +1,8 @@
 """``python -m tisph bench accuracy [--scenes ...] [--quick] [--out DIR]``: what accuracy costs.
 
-Resolution ladders (four or more resolutions per scene) and variants that trade accuracy for
-time (kernel, h/dx, wall treatment, δ-SPH, f32/f64, SPS and wall functions). For every run:
+Each scene declares its ladder (``Scene.accuracy_ladder``): four or more resolutions and
+variants that trade accuracy for time (kernel, h/dx, wall treatment, δ-SPH, f32/f64, SPS and
+wall functions); by default every scene that declares one runs. For every run:
 particles, steps, wall seconds, particle-steps/s and the error against the scene's reference
 (analytic; Ghia et al.; for the BFS its reference reattachment length, ``Scene.reference_error``).
 Writes ``accuracy.csv``, ``accuracy.md`` (with the observed order of convergence per scene) and
@@ -16,55 +17,22 @@ from pathlib import Path
 
 from tisph.base.errors import InstabilityError, UserError
 
-# scene -> the metric its ladder reports as the error (Scene.reference_error computes it)
-METRIC = {
-    "poiseuille": "l2_error",
-    "couette": "l2_error",
-    "taylor-green": "decay_rate_error",
-    "cavity": "max_centreline_error",
-    "bfs": "reattachment_error",
-}
+
+def scene_ladder(scene: str, quick: bool):
+    """The scene's declared :class:`~tisph.cases.base.AccuracyLadder`; UserError if none."""
+    from tisph.cases import get_scene
+
+    lad = get_scene(scene).accuracy_ladder(quick)
+    if lad is None:
+        raise UserError(f"bench accuracy: scene {scene!r} has no accuracy ladder (a scene "
+                        "declares one with its accuracy_ladder classmethod)")
+    return lad
 
 
 def ladder(scene: str, quick: bool) -> list[dict]:
     """Runs for one scene: the resolution ladder, then the variants at the second rung."""
-    if scene == "poiseuille":
-        res = [8, 12, 16, 24] if quick else [10, 20, 30, 40, 60]
-        t_end = 0.5 if quick else 1.0
-        var = [{"kernel": "cubic", "h_ratio": 1.2}, {"h_ratio": 1.6}, {"wall": "repulsive"},
-               {"density_diffusion": False}, {"viscosity": "cleary"}, {"precision": "f64"},
-               {"integrator": "verlet"}]
-    elif scene == "couette":
-        res = [8, 12, 16, 24] if quick else [10, 20, 30, 40]
-        t_end = 0.5 if quick else 1.0
-        var = [{"wall": "repulsive"}]
-    elif scene == "taylor-green":
-        res = [16, 24, 32, 48] if quick else [25, 50, 75, 100]
-        t_end = 0.3 if quick else 1.0
-        var = [{"kernel": "cubic", "h_ratio": 1.2}, {"density_diffusion": False},
-               {"precision": "f64"}, {"integrator": "verlet"}]
-    elif scene == "cavity":
-        res = [12, 16, 20, 24] if quick else [20, 30, 40, 60]
-        t_end = 2.0 if quick else 20.0
-        var = [{"wall": "repulsive"}]
-    elif scene == "bfs":
-        res = [9, 12, 15, 18] if quick else [12, 18, 24, 30]
-        t_end = 4.0 if quick else 30.0
-        var = [{"sps": False, "wall_function": False}, {"sps": False},
-               {"wall_function": False}, {"wall": "repulsive"}, {"cs": 0.12}]
-    else:
-        raise UserError(f"bench accuracy: no ladder for scene {scene!r}")
-    # the step averages over the second half of a ladder run (too short for its own check)
-    base = {"averaging_start": t_end / 2} if scene == "bfs" else {}
-    runs = [{"scene": scene, "resolution": r, "t_end": t_end, "variant": "base",
-             "set": dict(base)} for r in res]
-    for v in var:
-        sets = dict(v)
-        prec = sets.pop("precision", None)
-        name = ",".join(f"{k}={v[k]}" for k in v)
-        runs.append({"scene": scene, "resolution": res[1], "t_end": t_end, "variant": name,
-                     "set": {**base, **sets}, "precision": prec})
-    return runs
+    lad = scene_ladder(scene, quick)
+    return [{**r, "metric": lad.metric} for r in lad.runs(scene)]
 
 
 def run_one(job: dict) -> dict:
@@ -85,7 +53,7 @@ def run_one(job: dict) -> dict:
     r = run_sequence(scene, t_end, opts)
     wall = time.perf_counter() - t0
     sim, model = r.sim, r.sim.model
-    metric = METRIC[job["scene"]]
+    metric = job["metric"]
     err = scene.reference_error(metric, r.metrics)
     return {"scene": job["scene"], "variant": job["variant"], "resolution": job["resolution"],
             "precision": job.get("precision") or "f32", "particles": model.state.n,
@@ -161,7 +129,7 @@ def write_outputs(out: Path, rows: list[dict], command: str) -> None:
         if not rs:
             continue
         pts = ax.loglog([r["wall_seconds"] for r in rs], [r["error"] for r in rs], "o",
-                        label=f"{s} ({METRIC[s]})")
+                        label=f"{s} ({rs[0]['metric']})")
         fr = sorted([r for r in rs if r["pareto"]], key=lambda r: r["wall_seconds"])
         ax.loglog([r["wall_seconds"] for r in fr], [r["error"] for r in fr], "-",
                   color=pts[0].get_color(), lw=1.5)
@@ -182,18 +150,21 @@ def bench_main(argv: list[str]) -> int:
 
     p = Parser(prog="tisph bench", description="Benchmarks.")
     p.add_argument("what", choices=["accuracy"])
-    p.add_argument("--scenes", default="poiseuille,taylor-green,cavity,bfs")
+    p.add_argument("--scenes", default=None,
+                   help="comma-separated (default: every scene with an accuracy ladder)")
     p.add_argument("--quick", action="store_true", help="small ladders, a few minutes")
     p.add_argument("--out", default="benchmarks/results/accuracy")
     a = p.parse_args(argv)
     from tisph.cases import scenes as all_scenes
 
-    names = [s.strip() for s in a.scenes.split(",") if s.strip()]
+    if a.scenes is None:
+        names = [s for s, cls in all_scenes().items() if cls.accuracy_ladder(a.quick)]
+    else:
+        names = [s.strip() for s in a.scenes.split(",") if s.strip()]
     for s in names:
         if s not in all_scenes():
             raise UserError(f"bench accuracy: unknown scene {s!r}")
-        if s not in METRIC:
-            raise UserError(f"bench accuracy: scene {s!r} has no accuracy ladder")
+        scene_ladder(s, a.quick)
     out = Path(a.out)
     jobs = [j for s in names for j in ladder(s, a.quick)]
     rows = []
@@ -209,7 +180,7 @@ def bench_main(argv: list[str]) -> int:
                  "resolution": job["resolution"], "precision": job.get("precision") or "f32",
                  "particles": 0, "dx": float("nan"), "steps": 0, "t_end": job["t_end"],
                  "wall_seconds": float("nan"), "sim_seconds": float("nan"),
-                 "particle_steps_per_second": 0.0, "metric": METRIC[job["scene"]],
+                 "particle_steps_per_second": 0.0, "metric": job["metric"],
                  "error": float("nan"), "status": "unstable"}
         rows.append(r)
         print(f"{r['scene']:13s} {r['variant']:32s} res={r['resolution']:<4d} "

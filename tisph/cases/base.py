@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import abc
 import math
+from dataclasses import dataclass, field
 
 from tisph.base.errors import UserError
 from tisph.base.params import Param, resolve
@@ -77,6 +78,34 @@ ENGINE_PARAMS: dict[str, Param] = {
     "watch_every": Param(50, "instability watch interval in steps", "int", min=1),
     "seed": Param(1234, "random seed (perturbed starts)", "int", min=0),
 }
+
+
+@dataclass(frozen=True)
+class AccuracyLadder:
+    """What ``tisph bench accuracy`` runs for a scene to show what its accuracy costs: a
+    resolution ladder (four or more rungs, so that an observed order of convergence can be
+    fitted), then variants that trade accuracy for time at the second rung, each reporting
+    ``metric`` through :meth:`Scene.reference_error`. ``params``: what every run of the
+    ladder sets (a step's averaging start, say); a variant is a dict of parameters, with
+    ``precision`` taken out as the run's precision."""
+
+    metric: str
+    resolutions: tuple[int, ...]
+    t_end: float
+    variants: tuple[dict, ...] = ()
+    params: dict = field(default_factory=dict)
+
+    def runs(self, scene: str) -> list[dict]:
+        """The ladder's runs, the base rungs first."""
+        rows = [{"scene": scene, "resolution": r, "t_end": self.t_end, "variant": "base",
+                 "set": dict(self.params), "precision": None} for r in self.resolutions]
+        for v in self.variants:
+            sets = dict(v)
+            prec = sets.pop("precision", None)
+            rows.append({"scene": scene, "resolution": self.resolutions[1],
+                         "t_end": self.t_end, "variant": ",".join(f"{k}={v[k]}" for k in v),
+                         "set": {**self.params, **sets}, "precision": prec})
+        return rows
 
 
 class Scene(abc.ABC):
@@ -201,6 +230,12 @@ class Scene(abc.ABC):
         out = self.metrics_from_arrays(arrays, float(attrs["time"]))
         out["snapshot"] = snaps[-1].name
         return out
+
+    @classmethod
+    def accuracy_ladder(cls, quick: bool) -> AccuracyLadder | None:
+        """The scene's accuracy ladder for ``tisph bench accuracy`` (``quick``: small, a few
+        minutes); None when the scene has no reference to converge to."""
+        return None
 
     def reference_error(self, metric: str, metrics: dict) -> float:
         """The error against the scene's reference that ``tisph bench accuracy`` reports for

@@ -48,7 +48,7 @@ import numpy as np
 
 from tisph.base.errors import UserError
 from tisph.base.params import Param
-from tisph.cases.base import Scene, as_domain
+from tisph.cases.base import AccuracyLadder, Scene, as_domain
 from tisph.engine.fields.state import FLUID, WALL
 from tisph.engine.physics.volume import VolumeConstraint
 from tisph.engine.simulation import Callback, TimeInterval
@@ -99,6 +99,13 @@ def shepard_velocity(points: np.ndarray, x: np.ndarray, vel: np.ndarray, vol: np
 
 class LidDrivenCavity(Scene):
     name = "cavity"
+
+    @classmethod
+    def accuracy_ladder(cls, quick: bool) -> AccuracyLadder:
+        """Largest centreline velocity error against Ghia et al. (1982)."""
+        return AccuracyLadder("max_centreline_error",
+                              (12, 16, 20, 24) if quick else (20, 30, 40, 60),
+                              2.0 if quick else 20.0, ({"wall": "repulsive"},))
     summary = "lid-driven cavity, Re 100 (or 1000), centre-line velocities vs Ghia et al. 1982"
     reference = "Ghia, Ghia & Shin 1982, J. Comput. Phys. 48:387, Tables I-II"
     parameters = {

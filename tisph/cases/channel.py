@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from tisph.base.params import Param
-from tisph.cases.base import Scene, as_domain
+from tisph.cases.base import AccuracyLadder, Scene, as_domain
 from tisph.engine.fields.state import FLUID, WALL
 from tisph.services.geometry.arrays import lattice, particle_arrays
 
@@ -99,6 +99,16 @@ class _Channel(Scene):
 
 class Poiseuille(_Channel):
     name = "poiseuille"
+
+    @classmethod
+    def accuracy_ladder(cls, quick: bool) -> AccuracyLadder:
+        """L2 error of the developed profile against the analytic parabola."""
+        return AccuracyLadder(
+            "l2_error", (8, 12, 16, 24) if quick else (10, 20, 30, 40, 60),
+            0.5 if quick else 1.0,
+            ({"kernel": "cubic", "h_ratio": 1.2}, {"h_ratio": 1.6}, {"wall": "repulsive"},
+             {"density_diffusion": False}, {"viscosity": "cleary"}, {"precision": "f64"},
+             {"integrator": "verlet"}))
     summary = "start-up plane Poiseuille flow driven by a body force; vs analytic series"
     reference = "Morris, Fox & Zhu 1997 eq. 21 (analytic)"
     metrics_doc = {"l2_error": "RMS error of u(y) at t_end / analytic u_max(t_end)",
@@ -120,6 +130,12 @@ class Poiseuille(_Channel):
 
 class Couette(_Channel):
     name = "couette"
+
+    @classmethod
+    def accuracy_ladder(cls, quick: bool) -> AccuracyLadder:
+        """L2 error of the start-up profile against the analytic series."""
+        return AccuracyLadder("l2_error", (8, 12, 16, 24) if quick else (10, 20, 30, 40),
+                              0.5 if quick else 1.0, ({"wall": "repulsive"},))
     summary = "start-up plane Couette flow (moving upper wall); vs analytic series"
     reference = "analytic series (e.g. Morris, Fox & Zhu 1997)"
     metrics_doc = {"l2_error": "RMS error of u(y) at t_end / wall speed",

@@ -52,7 +52,7 @@ import numpy as np
 
 from tisph.base.errors import UserError
 from tisph.base.params import Param
-from tisph.cases.base import Scene, as_domain
+from tisph.cases.base import AccuracyLadder, Scene, as_domain
 from tisph.engine.fields.state import FLUID
 from tisph.engine.physics.continuity import ContinuityEquation
 from tisph.engine.physics.density_diffusion import DensityDiffusion
@@ -66,6 +66,15 @@ from tisph.services.geometry.arrays import lattice, particle_arrays
 
 class TaylorGreen(Scene):
     name = "taylor-green"
+
+    @classmethod
+    def accuracy_ladder(cls, quick: bool) -> AccuracyLadder:
+        """Relative error of the kinetic energy's decay rate against exp(−8π²νt)."""
+        return AccuracyLadder(
+            "decay_rate_error", (16, 24, 32, 48) if quick else (25, 50, 75, 100),
+            0.3 if quick else 1.0,
+            ({"kernel": "cubic", "h_ratio": 1.2}, {"density_diffusion": False},
+             {"precision": "f64"}, {"integrator": "verlet"}))
     summary = "2D periodic Taylor-Green vortex, Re = 100; energy decay vs analytic"
     reference = "Taylor & Green 1937 (analytic)"
     parameters = {

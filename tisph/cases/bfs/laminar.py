@@ -44,6 +44,7 @@ from __future__ import annotations
 import numpy as np
 
 from tisph.base.params import Param
+from tisph.cases.base import AccuracyLadder
 from tisph.cases.bfs.scene import BackwardFacingStep
 
 #: Erturk 2008, Table 1 (ER = 2): Re_D → primary reattachment x_R/h
@@ -54,6 +55,12 @@ STEADINESS_HEIGHTS = (0.05, 0.1, 0.2)
 
 class LaminarBackwardFacingStep(BackwardFacingStep):
     name = "bfs-laminar"
+
+    @classmethod
+    def accuracy_ladder(cls, quick: bool) -> AccuracyLadder | None:
+        """None: the laminar step's ladder needs long windows (``benchmarks/laminar_ladder.py``),
+        not the turbulent step's it would inherit."""
+        return None
     summary = "laminar backward-facing step, ER 2, Re_D 100-400; x_R/h vs Erturk 2008"
     reference = "Erturk 2008: x_R/h = 2.922 / 4.982 / 8.237 at Re_D = 100 / 200 / 400"
     parameters = {

@@ -42,12 +42,17 @@ import numpy as np
 
 from tisph.base.errors import UserError
 from tisph.base.params import Param
-from tisph.cases.base import Scene, as_domain
+from tisph.cases.base import AccuracyLadder, Scene, as_domain
 from tisph.cases.bfs.cost import run_estimate, step_time_step
 from tisph.cases.bfs.lattice import buffer_length, step_lattice
 from tisph.cases.bfs.walls import StepWalls
 from tisph.engine.fields.state import FLUID, INLET, OUTLET, SPARE, WALL
-from tisph.engine.physics.k_epsilon import KEpsilonViscosity, inflow_length, inflow_turbulence
+from tisph.engine.physics.k_epsilon import (
+    KEpsilonViscosity,
+    hydraulic_diameter,
+    inflow_length,
+    inflow_turbulence,
+)
 from tisph.engine.physics.open_boundary import OpenBoundary
 from tisph.engine.physics.turbulence import MixingLengthViscosity, SmagorinskyViscosity
 from tisph.engine.physics.wall_function import WallFunction
@@ -58,6 +63,18 @@ PRESETS = {"40k": 40062, "160k": 160122, "360k": 360482}
 
 class BackwardFacingStep(Scene):
     name = "bfs"
+
+    @classmethod
+    def accuracy_ladder(cls, quick: bool) -> AccuracyLadder | None:
+        """Reattachment length against the scene's reference (Kim et al.: 7.0 step
+        heights), averaged over the second half of each run: a ladder run is too short
+        for the step's own averaging start."""
+        t_end = 4.0 if quick else 30.0
+        return AccuracyLadder(
+            "reattachment_error", (9, 12, 15, 18) if quick else (12, 18, 24, 30), t_end,
+            ({"sps": False, "wall_function": False}, {"sps": False}, {"wall_function": False},
+             {"wall": "repulsive"}, {"cs": 0.12}),
+            {"averaging_start": t_end / 2})
     #: the end time of the run, known once check_t_end has seen it (validate reads it)
     _t_end: float | None = None
     summary = "turbulent backward-facing step, Re 132,000 (Ting et al. 2006; Kim et al. 1980)"
@@ -336,7 +353,8 @@ class BackwardFacingStep(Scene):
             return MixingLengthViscosity(StepWalls(self.h_step))
         if p["k_epsilon"]:
             k_in, eps_in = inflow_turbulence(p["inflow_turbulence"], self.reference_velocity,
-                                             inflow_length(1.0 - self.h_step))
+                                             inflow_length(hydraulic_diameter(1.0 - self.h_step,
+                                                                              None)))
             return KEpsilonViscosity(StepWalls(self.h_step), k_in, eps_in,
                                      self.kinematic_viscosity())
         return None

@@ -212,11 +212,26 @@ class KEpsilonViscosity(EddyViscosity):
                 / self.eps_in, "geometry": self.geometry.describe()}
 
 
-def inflow_length(channel_height: float) -> float:
-    """The inflow's length scale, ℓ = 0.07 D_h with D_h = 2 H for a 2D channel of height H (the
-    usual estimate for a developed channel or pipe stream)."""
-    return 0.07 * 2.0 * channel_height
+def hydraulic_diameter(area: float, wetted_perimeter: float | None) -> float:
+    """D_h = 4 A / P of a duct's cross-section, in any dimension: A its area (in 2D the
+    channel's height) and P the length of wall around it (in 3D its perimeter: H for a
+    square duct of side H gives D_h = H; a circular pipe its diameter). ``wetted_perimeter``
+    None is the 2D channel, a section infinitely wide with walls on its two sides per unit
+    width: D_h = 4 H / 2 = 2 H."""
+    if area <= 0 or (wetted_perimeter is not None and wetted_perimeter <= 0):
+        raise ValueError("hydraulic diameter: area and perimeter must be > 0")
+    if wetted_perimeter is None:
+        return 2.0 * area
+    return 4.0 * area / wetted_perimeter
+
+
+def inflow_length(hydraulic_diameter: float) -> float:
+    """The inflow's length scale, ℓ = 0.07 D_h (the usual estimate for a developed channel or
+    pipe stream), with D_h from :func:`hydraulic_diameter`."""
+    if hydraulic_diameter <= 0:
+        raise ValueError("inflow length: the hydraulic diameter must be > 0")
+    return 0.07 * hydraulic_diameter
 
 
 __all__ = ["C_1", "C_2", "C_MU", "KEpsilonViscosity", "SIGMA_EPS", "SIGMA_K",
-           "inflow_length", "inflow_turbulence"]
+           "hydraulic_diameter", "inflow_length", "inflow_turbulence"]
