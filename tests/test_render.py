@@ -162,6 +162,322 @@ def test_periodic_wrap_fills_corners():
     assert np.max(np.abs(err)) < 0.03  # the kernel's smoothing of a sine at h = 0.054
 
 
+# float32 unit roundoff: the rasteriser's carried weights and sums are f32
+U32 = 2.0 ** -24
+
+
+def pixel_points(lo, hi, w, h, plane=None):
+    """Pixel centres of a w x h view, row 0 at the top, row-major: (h * w, dim) points of
+    the particles' space (on a slice, the plane's coordinate on its normal axis)."""
+    xc = lo[0] + (np.arange(w) + 0.5) * (hi[0] - lo[0]) / w
+    yc = hi[1] - (np.arange(h) + 0.5) * (hi[1] - lo[1]) / h
+    X, Y = np.meshgrid(xc, yc)
+    if plane is None:
+        return np.stack([X.ravel(), Y.ravel()], axis=1)
+    p = np.full((X.size, 3), float(plane.at))
+    u, v = plane.axes
+    p[:, u], p[:, v] = X.ravel(), Y.ravel()
+    return p
+
+
+def brute_sums(points, view, x, values, vol, kind, kernel, periods=None):
+    """The rasteriser's sums at ``points`` by brute force over every particle in float64,
+    the Shepard values, and bounds on the f32 render's rounding error of both: four arrays,
+    sums and their bound (P, 4), values and their bound (P, 2).
+
+    ``view``: the image's (lo, hi); ``periods[a]``: the period of axis a (None: bounded),
+    for the minimum image. The
+    bounds follow the render's arithmetic, to first order and then doubled (for the second
+    order and slack). Particle b carries c_b = V_b (f, f q0, f q1, 1 - f), f = 0 for walls,
+    rounded to f32 (q_b is taken as rounded to f32 here as there). Its distance r_b from
+    the pixel centre p comes from f32 coordinates: x_b rounded (u |x_b| per coordinate), p
+    from lo + (c + 1/2) dx or hi - (r + 1/2) dy (3 u (|p| + L), L = max |lo|, |hi|), their
+    difference and norm, so that |dr| <= delta_b = sqrt(dim) u (3 (|p| + L) + |x_b|)
+    + (dim + 2) u r_b (max norms). W is then
+    evaluated with t = 1 - q/2 to an absolute 2u, so |dW| <= e_b = |W'| (delta_b + 4 h u)
+    + 10 u W. The product W c_b adds u and the sum of the K nonzero terms (K - 1) u:
+
+        sums:   E_j = sum_b |c_bj| (e_b + (K + 2) u W_b);
+        values: a weight error moves S_k = A_k / B by sum_b dW_b c0_b (q_bk - S_k) / B (the
+                Shepard normalisation cancels its common part), the arithmetic by (K + 2) u
+                (sum_b W_b c0_b |q_bk| / B + |S_k|).
+
+    Spare particles are dropped, as the render drops them.
+    """
+    n = len(x)
+    q = np.zeros((n, 2))
+    vq = np.asarray(values, dtype=np.float32).astype(np.float64).reshape(n, -1)
+    q[:, :vq.shape[1]] = vq
+    live = np.asarray(kind) != SPARE
+    x, q = np.asarray(x, float)[live], q[live]
+    vol, kind = np.asarray(vol, float)[live], np.asarray(kind)[live]
+    f = (kind != WALL).astype(float)
+    c = np.stack([vol * f, vol * f * q[:, 0], vol * f * q[:, 1], vol * (1 - f)], axis=1)
+    dim, u, h = x.shape[1], U32, kernel.h
+    big = np.abs(np.asarray(view, dtype=float)).max()
+    out = [np.zeros((len(points), 4)), np.zeros((len(points), 4)),
+           np.full((len(points), 2), np.nan), np.full((len(points), 2), np.nan)]
+    for s in range(0, len(points), 512):
+        p = points[s:s + 512]
+        d = p[:, None, :] - x[None, :, :]
+        for a, per in enumerate(periods or [None] * dim):
+            if per:
+                d[..., a] -= per * np.round(d[..., a] / per)
+        r = np.linalg.norm(d, axis=-1)
+        w = kernel.w_numpy(r)
+        k = (w > 0).sum(axis=1, keepdims=True)
+        delta = (np.sqrt(dim) * u * (3 * (np.abs(p).max(axis=1)[:, None] + big)
+                                     + np.abs(x).max(axis=1)[None, :]) + (dim + 2) * u * r)
+        e = np.abs(kernel.dwdr_numpy(r)) * (delta + 4 * h * u) + 10 * u * w
+        sums = w @ c
+        out[0][s:s + 512] = sums
+        out[1][s:s + 512] = 2.0 * ((e + (k + 2) * u * w) @ np.abs(c))
+        b = sums[:, :1]
+        ok = b[:, 0] > 0
+        sv = sums[ok, 1:3] / b[ok]
+        move = np.stack([np.sum(e[ok] * c[:, 0] * np.abs(q[None, :, j] - sv[:, j:j + 1]),
+                                axis=1) for j in range(2)], axis=1)
+        arith = (k[ok] + 2) * u * ((w[ok] * c[:, 0]) @ np.abs(q) / b[ok] + np.abs(sv))
+        out[2][s:s + 512][ok] = sv
+        out[3][s:s + 512][ok] = 2.0 * (move / b[ok] + arith)
+    return tuple(out)
+
+
+def lattice3(n, dx):
+    """Cell-centred n^3 lattice of spacing dx from the origin."""
+    g = (np.arange(n) + 0.5) * dx
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    return np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_uniform_lattice_renders_the_constant_to_rounding(dim):
+    """A constant c on a lattice renders to c at every fluid pixel, to rounding only.
+
+    Shepard normalisation divides sum_b W_b fl(V c) by sum_b W_b fl(V) with the same f32
+    W_b in both (one weight per particle and pixel multiplies the carried vector), so
+    whatever error the weights have cancels. What remains: c rounded to f32 (u), V c and V
+    rounded (u each), the products (u each) and the two sums of K nonzero terms ((K - 1) u
+    each), so |S/c - 1| <= (2K + 4) u = 2 (K + 2) u to first order, K counted per pixel by
+    brute force (at most 24 in 2D and 75 in 3D at h = 1.3 dx): 3.1e-6 resp. 9.2e-6
+    relative. The 3D set is sliced at z = 0.37, no lattice plane (a constant needs none).
+    """
+    from tisph.engine.physics.kernel import make_kernel
+    from tisph.services.render.rasteriser import Rasteriser, SlicePlane
+
+    c = 0.7
+    if dim == 2:
+        x, vol, kind = _lattice_unit()
+        plane, dxp = None, DX
+    else:
+        dxp = 1.0 / 16
+        x = lattice3(16, dxp)
+        vol, kind = np.full(len(x), dxp ** 3), np.full(len(x), FLUID, np.int32)
+        plane = SlicePlane(axis=2, at=0.37)
+    h = 1.3 * dxp
+    lo, hi, w, ht = (-0.2, -0.1), (1.2, 1.1), 56, 48
+    r = Rasteriser(len(x), lo, hi, w, ht, h, pixels_per_h=None, plane=plane)
+    out = r.render(x, np.full(len(x), c), vol, kind)
+    kern = make_kernel("wendland", dim, h)
+    pts = pixel_points(lo, hi, w, ht, plane)
+    k = np.concatenate([(kern.w_numpy(np.linalg.norm(pts[s:s + 512, None] - x[None], axis=-1))
+                         > 0).sum(axis=1) for s in range(0, len(pts), 512)]).reshape(ht, w)
+    fl = out.fluid
+    assert fl.sum() > 0.5 * w * ht  # the lattice fills most of the view
+    err = np.abs(out.channel(0)[fl] - c)
+    assert np.all(err <= 2 * (k[fl] + 2) * U32 * c), (err.max(), k.max())
+
+
+def test_linear_field_on_a_lattice_is_exact_at_its_symmetry_points():
+    """u = a . x on a lattice renders as a . p at pixel centres p on lattice points and
+    midpoints, away from the edges, to rounding only.
+
+    S(p) - a.p = a . sum_b W_b V (x_b - p) / sum_b W_b V, and the lattice's mirror images
+    through a lattice point or a midpoint (per axis) pair each x_b - p with its negative at
+    the same |x_b - p| once the support (2.6 dx) lies inside the lattice: the first moment
+    vanishes in exact arithmetic. The view's pixels are dx/2 wide with centres at multiples
+    of dx/2, exactly those points. The tolerance is the f32 rounding bound of
+    :func:`brute_sums` for the values (2e-6 to 1e-5 here, for |u| <= 1.2); off these
+    points the first moment alone makes errors of ~3e-4 (checked below: more than 10 times
+    the tolerance), so the test tells an exact interpolant from a merely close one.
+    """
+    from tisph.engine.physics.kernel import make_kernel
+    from tisph.services.render.rasteriser import Rasteriser
+
+    x, vol, kind = _lattice_unit()
+    a = np.array([1.5, -0.8])
+    q = x @ a
+    n = int(round(1 / DX))
+    lo, hi, w = (-DX / 4, -DX / 4), (1 + DX / 4, 1 + DX / 4), 2 * n + 1
+    r = Rasteriser(len(x), lo, hi, w, w, H, pixels_per_h=None)
+    got = r.render(x, q, vol, kind).channel(0).ravel()
+    pts = pixel_points(lo, hi, w, w)
+    inner = np.all((pts > 2 * H + DX) & (pts < 1 - 2 * H - DX), axis=1)
+    kern = make_kernel("wendland", 2, H)
+    _, _, _, tol = brute_sums(pts[inner], (lo, hi), x, q, vol, kind, kern)
+    tol = tol[:, 0]
+    err = np.abs(got[inner] - pts[inner] @ a)
+    assert inner.sum() > 400 and np.all(err <= tol), (err.max(), np.nanmax(tol))
+    # a view shifted by a third of a pixel has centres off the symmetry points
+    shift = DX / 6
+    r2 = Rasteriser(len(x), (lo[0] + shift, lo[1]), (hi[0] + shift, hi[1]), w, w, H,
+                    pixels_per_h=None)
+    off = r2.render(x, q, vol, kind).channel(0).ravel()
+    err2 = np.abs(off[inner] - (pts[inner] + [shift, 0]) @ a)
+    assert err2.max() > 10 * np.nanmax(tol)
+
+
+def test_3d_slice_of_a_linear_field_gives_the_plane_coordinate():
+    """u = z on a 3D lattice, sliced at z0 = 0.5 (midway between lattice planes), renders as
+    z0 at every pixel whose support stays inside the lattice, to rounding only.
+
+    The mirror z -> 2 z0 - z maps the lattice to itself and keeps |p - x_b| for every pixel
+    centre p of the plane, so sum_b W_b V (z_b - z0) = 0: the Shepard value is exactly z0
+    wherever the plane's support ball lies in the lattice, with no symmetry in x or y needed.
+    Tolerance: the f32 rounding bound of :func:`brute_sums` (~1e-5 here). Slicing at
+    z0 + dx/4 instead, which is no mirror plane, misses z0 + dx/4 by ~3e-4, which must be
+    more than 10 times the tolerance.
+    """
+    from tisph.engine.physics.kernel import make_kernel
+    from tisph.services.render.rasteriser import Rasteriser, SlicePlane
+
+    dxp = 1.0 / 16
+    h = 1.3 * dxp
+    x = lattice3(16, dxp)
+    vol, kind = np.full(len(x), dxp ** 3), np.full(len(x), FLUID, np.int32)
+    lo, hi, w = (0.0, 0.0), (1.0, 1.0), 40
+    kern = make_kernel("wendland", 3, h)
+    errs = []
+    for z0 in (0.5, 0.5 + dxp / 4):
+        plane = SlicePlane(axis=2, at=z0)
+        r = Rasteriser(len(x), lo, hi, w, w, h, pixels_per_h=None, plane=plane)
+        got = r.render(x, x[:, 2], vol, kind).channel(0).ravel()
+        pts = pixel_points(lo, hi, w, w, plane)
+        inner = np.all((pts[:, :2] > 2 * h) & (pts[:, :2] < 1 - 2 * h), axis=1)
+        tol = brute_sums(pts[inner], (lo, hi), x, x[:, 2], vol, kind, kern)[3][:, 0]
+        errs.append((np.abs(got[inner] - z0), tol))
+    (err, tol), (err_off, _) = errs
+    assert np.all(err <= tol), (err.max(), np.nanmax(tol))
+    assert err_off.max() > 10 * np.nanmax(tol)
+
+
+def _random_set(n, dim, rng):
+    """n random particles in the unit box: values in [-1, 1]^2, volumes 1/n within 50 %,
+    15 % walls and 5 % spare (the spare ones carrying huge values, which must not show)."""
+    x = rng.uniform(0.0, 1.0, (n, dim))
+    q = rng.uniform(-1.0, 1.0, (n, 2))
+    vol = rng.uniform(0.5, 1.5, n) / n
+    kind = np.where(rng.uniform(size=n) < 0.15, WALL, FLUID).astype(np.int32)
+    spare = rng.uniform(size=n) < 0.05
+    kind[spare] = SPARE
+    q[spare] = 1e6
+    return x, q, vol, kind
+
+
+@pytest.mark.parametrize("kernel,periodic", [("wendland", (False, False)),
+                                             ("cubic", (True, True))])
+def test_2d_sums_match_brute_force(kernel, periodic):
+    """The four sums and both Shepard channels of a random 2D set (walls, spare particles,
+    unequal volumes) equal a float64 brute-force sum over all particles, per pixel within the
+    f32 rounding bound of :func:`brute_sums` (first order, doubled).
+
+    This is the old renderer's picture as well: it summed the same Wendland kernel (same
+    normalisation 7/(4 pi h^2), support 2h) over the same particles, and against this
+    reference on a 3000-particle set of this kind its errors were those of the new one
+    (sums within 1.4e-5 of the pixel's weight, channels within 9e-6); new and old channels
+    differ there by at most 6.4e-6 of max |q|. The view reaches beyond the particles in the
+    bounded case (empty and partly covered pixels) and wraps both axes in the periodic one,
+    with the cubic spline there (the kernel is the engine's, whichever is named).
+    """
+    from tisph.engine.physics.kernel import make_kernel
+    from tisph.services.render.rasteriser import Rasteriser
+
+    rng = np.random.default_rng(11)
+    n = 1500
+    x, q, vol, kind = _random_set(n, 2, rng)
+    h = 1.3 / np.sqrt(n)
+    if periodic[0]:
+        lo, hi, periods = (0.0, 0.0), (1.0, 1.0), [1.0, 1.0]
+    else:
+        lo, hi, periods = (-0.1, -0.05), (1.1, 1.05), None
+    w, ht = 72, 60
+    r = Rasteriser(n, lo, hi, w, ht, h, periodic=periodic, pixels_per_h=None, kernel=kernel)
+    assert r.periodic == list(periodic)
+    got = r.evaluate(x, q, vol, kind).reshape(-1, 4)
+    sums, bound, value, tol = brute_sums(pixel_points(lo, hi, w, ht), (lo, hi), x, q, vol,
+                                         kind, make_kernel(kernel, 2, h), periods)
+    assert np.all(np.abs(got - sums) <= bound)
+    raster = r.render(x, q, vol, kind)
+    fl = raster.fluid.ravel()
+    assert fl.sum() > 0.5 * w * ht
+    err = np.abs(raster.value.reshape(-1, 2)[fl] - value[fl])
+    assert np.all(err <= tol[fl]), (err.max(), tol[fl].max())
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_3d_slice_matches_brute_force(axis):
+    """A slice x[axis] = 0.93 through a random 3D set equals the float64 brute-force sums
+    over all particles in 3D at the plane's pixel points, per pixel within the rounding
+    bound of :func:`brute_sums`.
+
+    The normal axis is periodic with period 1 (``SlicePlane.period``), so particles near
+    x[axis] = 0 reach the plane through the minimum image (0.93 is within the support,
+    0.16, of 1); the image's first axis is periodic and its second bounded. An x-slice draws
+    (y, z), a y-slice (x, z): a mix-up of the axes would fail the comparison.
+    """
+    from tisph.engine.physics.kernel import make_kernel
+    from tisph.services.render.rasteriser import Rasteriser, SlicePlane
+
+    rng = np.random.default_rng(5 + axis)
+    n = 4000
+    x, q, vol, kind = _random_set(n, 3, rng)
+    h = 1.3 * n ** (-1 / 3)
+    plane = SlicePlane(axis=axis, at=0.93, period=(0.0, 1.0))
+    lo, hi, w, ht = (0.0, -0.05), (1.0, 1.05), 44, 40
+    r = Rasteriser(n, lo, hi, w, ht, h, periodic=(True, False), pixels_per_h=None,
+                   plane=plane)
+    got = r.evaluate(x, q, vol, kind).reshape(-1, 4)
+    periods = [None] * 3
+    periods[axis], periods[plane.axes[0]] = 1.0, 1.0
+    sums, bound, _, _ = brute_sums(pixel_points(lo, hi, w, ht, plane), (lo, hi), x, q,
+                                   vol, kind, make_kernel("wendland", 3, h), periods)
+    assert np.all(np.abs(got - sums) <= bound)
+    assert np.count_nonzero(sums[:, 0] > 0.3) > 0.5 * w * ht
+
+
+def test_serial_and_parallel_binning_render_the_same_bits():
+    """Both counting sorts of the engine's cell grid leave every cell in ascending particle
+    order (the parallel one by its in-cell sort), so the sums run in the same order and the
+    pictures agree bit for bit, not merely to rounding."""
+    from tisph.services.render.rasteriser import Rasteriser
+
+    rng = np.random.default_rng(3)
+    x, q, vol, kind = _random_set(2000, 2, rng)
+    h = 1.3 / np.sqrt(2000)
+    outs = [Rasteriser(2100, (0, 0), (1, 1), 64, 64, h, periodic=(True, False),
+                       pixels_per_h=None, binning=b).evaluate(x, q, vol, kind)
+            for b in ("serial", "parallel")]
+    assert np.array_equal(outs[0], outs[1])
+
+
+def test_slice_solid_mask_and_shapes_are_checked():
+    """On a slice the solids are 3D boxes: one the plane crosses masks its cross-section in
+    the image's axes, one it misses masks nothing; a 3D rasteriser refuses 2D positions."""
+    from tisph.services.render.rasteriser import Rasteriser, SlicePlane, solid_mask
+
+    plane = SlicePlane(axis=1, at=0.5)  # the image is (x, z)
+    boxes = [([0.0, 0.4, 0.0], [0.5, 0.6, 0.25]), ([0.5, 0.7, 0.5], [1.0, 0.9, 1.0])]
+    m = solid_mask(boxes, (0, 0), (1, 1), 4, 4, plane)
+    expect = np.zeros((4, 4), bool)
+    expect[3, :2] = True  # x < 0.5, z < 0.25: the bottom row's left half
+    assert np.array_equal(m, expect)
+    r = Rasteriser(10, (0, 0), (1, 1), 8, 8, 0.1, plane=plane)
+    with pytest.raises(ValueError, match=r"\(N, 3\)"):
+        r.render(np.zeros((10, 2)), np.zeros(10), np.ones(10), np.zeros(10, np.int32))
+    with pytest.raises(ValueError, match="slice axis"):
+        SlicePlane(axis=3)
+
+
 def test_vorticity_of_solid_body_rotation():
     from tisph.services.render.context import SceneInfo
     from tisph.services.render.pipeline import FieldRenderer

@@ -11,6 +11,12 @@ from tisph.engine.fields.state import SPARE
 
 @ti.data_oriented
 class CellGrid:
+    # whether the parallel scatter also sorts the last bin (spare particles): the neighbour
+    # search reorders the state by it, so its order matters there (exact resume); a grid
+    # that never reads that bin (the renderer's, which parks there every particle out of
+    # view, possibly most of them) sets this False and skips an O(k^2) one-thread sort
+    sort_last_bin = True
+
     @ti.func
     def delta(self, xi, xj):
         """x_i − x_j, with the minimum-image convention on periodic axes."""
@@ -166,7 +172,7 @@ class CellGrid:
         # ~10 particles in 2D, ~30 in 3D; insertion sort), which is the serial scatter's order.
         # The last bin holds the spare particles (1,000 in the default BFS): O(k^2) on one
         # thread, the price of keeping the order (and so an exact resume) arch-independent
-        for c in range(self.total_cells + 1):
+        for c in range(self.total_cells + ti.static(1 if self.sort_last_bin else 0)):
             a = self.cell_start[c]
             for k in range(a + 1, a + self.cell_count[c]):
                 v = self.order[k]
