@@ -42,14 +42,25 @@ def test_re_d_sets_the_viscosity():
 
 
 def test_laminar_step_reattaches_at_the_ladders_value(laminar_run):
-    """x_R/h = 2.66 measured at 20 across (t = 25); within ± 0.08 h (one refinement step of
-    the ladder). Against Erturk's 2.922 that is 9 % short: the coarse resolution's error,
-    which the ladder shows shrinking at first order or better."""
+    """Pinned to this run's own measurement: x_R/h = 2.667 at 20 across, t = 25 (mean field
+    over the window 14–25; six batch means 2.637, 2.664, 2.674, 2.671, 2.680, 2.669, whose
+    95 % half-width t(0.975, 5) s/√6 = 2.571 × 0.0150/√6 the run reports as
+    ``reattachment_interval`` = 0.0157 h; measured on the 2-core CPU, f32, identical to the
+    last digit with 1 and 2 threads). Tolerance: 3 × that half-width,
+    ± 0.047 h, what another trajectory of the same scheme (another arch or compiler) may
+    move the time average by. It is below the effects it guards: a refinement step of the
+    ladder (0.085 h, 20 → 30 across), losing the shifting (−0.25 h) or the bubble.
+
+    Against Erturk 2008's 2.922 that is −8.72 % (``reattachment_error``), the coarse
+    resolution's error, which the ladder shows shrinking at first order or better (−8.2,
+    −5.2, −3.8 % at 20, 30, 40 across, t = 40): pinned at −8.72 % ± 0.047/2.922 = ± 1.6 %,
+    not merely "within 12 % of Erturk", which a bubble 0.08 h shorter (2.59, −11.4 %) would
+    also meet."""
     scene, sim, out = laminar_run
     assert sim.completed
     xr = out["reattachment_length"]
-    assert xr == pytest.approx(2.66, abs=0.08)
-    assert abs(out["reattachment_error"]) < 0.12
+    assert xr == pytest.approx(2.667, abs=0.047)
+    assert out["reattachment_error"] == pytest.approx(-0.0872, abs=0.016)
     # one bubble on the lower wall, none on the upper wall at Re_D = 100 (Erturk, Biswas)
     assert out["separation_points"]["upper"] == []
 

@@ -25,18 +25,34 @@ def kinetic_energy(sim):
 
 
 def test_taylor_green_re_1e5_stays_bounded():
-    """Nearly inviscid TG (Re = 10^5), 32 across, to t = 0.5: the kinetic energy decays as
-    e^{−16π² ν_eff t}. The physical ν = 1e-5 takes 0.08 %; the scheme's ν_eff at 25 / 50
-    across is 5.8e-5 / 2.0e-5 (``docs/results.md`` §1), so about 4.3e-5 here: 0.34 %
-    (measured 0.36 %). Bounds: the energy does not grow (the start's KE, to f32 round-off,
-    1e-4) and loses less than 2 % (six times the expected loss; the BFS scheme's
-    ν_eff = 2.35e-3 would take 19 %)."""
+    """Nearly inviscid TG (Re = 10^5, physical ν = 1e-5), 32 across, to t = 0.5. The mode
+    u = (−cos 2πx sin 2πy, sin 2πx cos 2πy) has k² = 2(2π)², so its kinetic energy decays
+    as e^{−2 ν_eff k² t} = e^{−16π² ν_eff t}, ν_eff = ν + ν_num.
+
+    ν_num, the scheme's own viscosity (the ``taylor-green`` default, ``docs/results.md`` §1):
+    ν_eff = 5.81e-5 / 1.95e-5 at 25 / 50 across, ν_num = 4.81e-5 / 0.95e-5. At 32 across,
+    linear in dx between them: ν_num = 0.95e-5 + (1/32 − 1/50)/(1/25 − 1/50) × 3.86e-5
+    = 3.1e-5 (2.7e-5 by a power law in dx through both, 3.7e-5 linear in N), so
+    ν_eff = 4.1e-5 (3.7–4.7e-5). Predicted loss 1 − e^{−16π² × 4.1e-5 × 0.5} = 0.32 %
+    (0.29–0.37 %); measured 0.355 % (ν_eff = 4.5e-5).
+
+    Bounds on the loss 1 − KE(0.5)/KE(0):
+    - upper: 1.5 × the prediction, 0.485 %. Doubling ν_num fails it: 2 × 3.1e-5 gives
+      ν_eff = 7.2e-5 and a 0.57 % loss (2 × 2.7e-5, the low interpolation: 0.50 %; twice
+      the measured ν_num 3.5e-5: 0.63 %); the bound itself is ν_num = 5.2e-5, 1.5 × the
+      measured. Checked: δ = 0.2 loses 1.37 % (fails; it passed the former 2 % bound), the
+      shift without its Taylor correction 0.478 % (ν_num × 1.45: passes, just). The BFS
+      scheme's ν_eff = 2.35e-3 (25 across) would take 17 %.
+    - lower: the physical viscosity's own 1 − e^{−16π² × 1e-5 × 0.5} = 0.079 %, less the
+      f32 round-off of the energy sums (1e-4): 0.069 %. A loss below it is a ν_eff below ν,
+      the particle noise feeding the vortex (``docs/results.md`` §1; δ = 0.05 here: the
+      energy grows by 0.15 %), which a bound of no growth alone would let through."""
     sc = TaylorGreen({"re": 1e5, "resolution": 32})
     sim, m = run_scene_inline(sc, 0.5)
     check_state(sim, 0.03)
     hist = np.asarray(m["kinetic_energy_history"])
-    ratio = kinetic_energy(sim) / hist[0, 1]
-    assert 0.98 < ratio <= 1.0 + 1e-4
+    loss = 1.0 - kinetic_energy(sim) / hist[0, 1]
+    assert 0.00069 < loss < 0.00485
     assert sim.model.state.n == 32 * 32
 
 
