@@ -421,7 +421,8 @@ def test_python_api_runs_a_name_a_file_and_refuses_bad_arguments(tmp_path):
     for kwargs, param, needle in (({"t_end": -1}, "t_end", "--t-end must be positive"),
                                   ({"resolution": 2.5}, "resolution", "--resolution must"),
                                   ({"checkpoint_every": 5}, "out", "checkpoint_every needs"),
-                                  ({"params": {"re": "abc"}}, None, "expected a number")):
+                                  ({"params": {"re": "abc"}}, "params",
+                                   "--set re=abc: expected a number")):
         with pytest.raises(tisph.UserError) as err:
             tisph.run("poiseuille", quiet=True, **kwargs)
         assert err.value.param == param and needle in cli_message(err.value)

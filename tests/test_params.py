@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tisph.base.errors import UserError
+from tisph.base.errors import UserError, cli_message
 from tisph.base.params import Param, parse_assignments, resolve
 from tisph.cases.bfs.scene import BackwardFacingStep
 
@@ -46,7 +46,8 @@ def test_garbage_is_refused_or_parsed_never_crashes(text):
         try:
             v = p.parse("x", text)
         except UserError as exc:
-            assert str(exc).startswith("--set x=")
+            assert str(exc).startswith("params['x'] = ")
+            assert cli_message(exc).startswith("--set x=")
         else:
             if p is RE:
                 assert math.isfinite(v) and v > 0
@@ -66,3 +67,13 @@ def test_assignments_and_unknown_names():
         resolve(BackwardFacingStep.all_parameters(), {"spss": "on"}, "bfs")
     with pytest.raises(UserError, match="expected name=value"):
         parse_assignments(["re"])
+
+
+def test_python_and_command_line_spell_the_setting_their_own_way():
+    """A parameter refused through ``tisph.run(params=...)`` is named as Python passes it
+    (``params['re'] = -1.0``), and on the command line as ``--set re=-1.0``: the same
+    refusal, each in the spelling its user typed."""
+    with pytest.raises(UserError) as info:
+        RE.parse("re", -1.0)
+    assert str(info.value).startswith("params['re'] = -1.0: must be >")
+    assert cli_message(info.value).startswith("--set re=-1.0: must be >")

@@ -21,11 +21,19 @@ class UserError(Exception):
 
     ``param``: the argument of :func:`tisph.run` the message is about; the message then
     starts with that name as Python spells it, and the command line prints its own option
-    instead (:func:`cli_message`)."""
+    instead (:func:`cli_message`). ``setting``: (name, value) of the scene or engine
+    parameter the message is about; the message then starts ``params['re'] = -1.0:`` as
+    :func:`tisph.run` is given it, and the command line prints ``--set re=-1.0:``."""
 
     exit_status = 2
 
-    def __init__(self, message: str = "", param: str | None = None):
+    def __init__(self, message: str = "", param: str | None = None,
+                 setting: tuple[str, object] | None = None):
+        self.reason = message
+        self.setting = setting
+        if setting is not None:
+            message = f"params[{setting[0]!r}] = {setting[1]!r}: {message}"
+            param = param or "params"
         super().__init__(message)
         self.param = param
 
@@ -85,6 +93,8 @@ def cli_message(exc: BaseException) -> str:
     """The one line the command line prints for ``exc``: its message, with a leading
     parameter name replaced by the command-line option (``t_end`` → ``--t-end``)."""
     text = str(exc)
+    if isinstance(exc, UserError) and exc.setting is not None:
+        return f"--set {exc.setting[0]}={exc.setting[1]}: {exc.reason}"
     param = exc.param if isinstance(exc, UserError) else None
     option = CLI_OPTIONS.get(param or "")
     if option and text.startswith(param):

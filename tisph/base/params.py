@@ -62,8 +62,8 @@ class Param:
                 if val == "off" and "off" not in self.choices and "none" in self.choices:
                     val = "none"
                 if val not in self.choices:
-                    raise UserError(f"--set {name}={raw}: choose one of "
-                                    f"{', '.join(self.choices)}")
+                    raise UserError(f"choose one of {', '.join(self.choices)}",
+                                    setting=(name, raw))
             elif self.kind == "floats":
                 if isinstance(raw, (list, tuple)):
                     val = [float(v) for v in raw]
@@ -78,7 +78,7 @@ class Param:
         except (TypeError, ValueError):
             want = {"float": "a number", "int": "an integer", "onoff": "on or off",
                     "floats": "comma-separated numbers", "str": "text"}.get(self.kind, self.kind)
-            raise UserError(f"--set {name}={raw}: expected {want}") from None
+            raise UserError(f"expected {want}", setting=(name, raw)) from None
         if self.kind in ("float", "int"):
             self.check_range(name, val)
         if self.kind == "floats":
@@ -90,10 +90,10 @@ class Param:
         lo, hi = self.min, self.max
         if lo is not None and (val < lo or (self.min_exclusive and val == lo)):
             rel = ">" if self.min_exclusive else ">="
-            raise UserError(f"--set {name}={val}: must be {rel} {lo} ({self.doc})")
+            raise UserError(f"must be {rel} {lo} ({self.doc})", setting=(name, val))
         if hi is not None and (val > hi or (self.max_exclusive and val == hi)):
             rel = "<" if self.max_exclusive else "<="
-            raise UserError(f"--set {name}={val}: must be {rel} {hi} ({self.doc})")
+            raise UserError(f"must be {rel} {hi} ({self.doc})", setting=(name, val))
 
     def describe(self) -> str:
         s = f"{self.kind}"
