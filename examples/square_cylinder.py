@@ -133,6 +133,7 @@ class SquareCylinder(tisph.Scene):
         "strouhal": "St = f D / U_max, f the lift's shedding frequency",
         "strouhal_error": "relative error of St against Breuer et al. 2000",
         "cd_error": "relative error of the mean C_D against Breuer et al. 2000",
+        "averaging_window": "[first, last] force sample of the window (sim time)",
     }
     t_end_default = 100.0
     cylinder_body_id = 1  # the channel walls are body 0

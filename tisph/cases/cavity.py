@@ -132,6 +132,11 @@ class LidDrivenCavity(Scene):
         "max_centreline_error_instant": "max_centreline_error of the profile at t_end alone",
         "density_variation": "max |rho/rho0 - 1| of the fluid at t_end",
         "error_history": "(t, max_centreline_error) of every sample (steadiness check)",
+        "averaged_samples": "number of centre-line samples averaged",
+        "averaged_from": "time of the first of them",
+        "u_centreline": "(y, averaged u / U) at Ghia's points on x = 0.5",
+        "v_centreline": "(x, averaged v / U) at Ghia's points on y = 0.5",
+        "note": "why no error is reported (a Re that Ghia et al. do not tabulate)",
     }
     t_end_default = 20.0
     snapshot_interval = 2.0

@@ -112,7 +112,9 @@ class Poiseuille(_Channel):
     summary = "start-up plane Poiseuille flow driven by a body force; vs analytic series"
     reference = "Morris, Fox & Zhu 1997 eq. 21 (analytic)"
     metrics_doc = {"l2_error": "RMS error of u(y) at t_end / analytic u_max(t_end)",
-                   "v_rms": "RMS of the wall-normal velocity"}
+                   "v_rms": "RMS of the wall-normal velocity",
+                   "u_max": "largest u of the fluid particles at t_end",
+                   "u_max_exact": "the analytic profile's peak |u| at t_end (the error's scale)"}
 
     def body_force(self, nu):
         return [8.0 * nu * self.reference_velocity, 0.0]
@@ -139,7 +141,9 @@ class Couette(_Channel):
     summary = "start-up plane Couette flow (moving upper wall); vs analytic series"
     reference = "analytic series (e.g. Morris, Fox & Zhu 1997)"
     metrics_doc = {"l2_error": "RMS error of u(y) at t_end / wall speed",
-                   "v_rms": "RMS of the wall-normal velocity"}
+                   "v_rms": "RMS of the wall-normal velocity",
+                   "u_max": "largest u of the fluid particles at t_end",
+                   "u_max_exact": "the analytic profile's peak |u| at t_end (the error's scale)"}
     moving_wall_speed = 1.0
 
     def exact_u(self, y, t):

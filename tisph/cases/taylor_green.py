@@ -104,6 +104,8 @@ class TaylorGreen(Scene):
         "decay_rate_error": "relative error of the fitted KE decay rate vs 16 pi^2/Re",
         "l2_error": "RMS velocity error at t_end / analytic peak speed",
         "decay_rate": "fitted KE decay rate",
+        "decay_rate_exact": "the analytic KE decay rate 16 pi^2/Re",
+        "kinetic_energy_history": "(t, kinetic energy) of every sample",
     }
     t_end_default = 1.0
     reference_velocity = 1.0

@@ -110,6 +110,8 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
                                         "over +-0.1, 0.2, 0.4 h about the crossing",
         "wall_shear_crossings": "zero crossings (x/h) of the mean wall shear stress on the "
                                 "lower and upper walls: separation and reattachment points",
+        "steadiness_window": "[start, end] of the last quarter the steadiness reads",
+        "steadiness_batches": "the batch-mean x_R/h of that window",
     }
     t_end_default = 40.0
 

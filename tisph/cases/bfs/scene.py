@@ -156,6 +156,18 @@ class BackwardFacingStep(Scene):
                                  "samples every 0.5 time units in the averaging window",
         "density_above_1pct": "mean fraction of the fluid with |rho/rho0 - 1| > 1 %",
         "density_variation_worst": "time, value and place (x/h, y/h) of the largest sample",
+        "density_variation_p50": "largest median of |rho/rho0 - 1| over the same samples",
+        "density_variation_reason": "why the three figures above are null",
+        "averaging_start": "start of the averaging window (sim time)",
+        "averaging_window": "[start, end] of the mean field's averaging (sim time)",
+        "samples": "mean-field samples averaged",
+        "reattachment_batches": "x_R/h of each batch mean (their interval above)",
+        "mass_in": "particles (of one mass) that entered through the inflow over the run",
+        "mass_out": "particles that left through the outflow over the run",
+        "profile_stations": "x/h of the profiles in profiles.csv (with a run folder)",
+        "length_unit": "the unit of the lengths above",
+        "wall_y_plus_max": "largest wall y+ of the wall functions at t_end",
+        "wall_shear_stress_max": "largest wall shear stress of the wall functions at t_end",
     }
     t_end_default = 40.0
     reference_velocity = 1.0
