@@ -1,5 +1,10 @@
 """What a run records about itself: ``scene.json`` (the resolved scene and options, written
-before the first step), ``summary.json`` (written last) and the ``--explain`` description."""
+before the first step), ``summary.json`` (written last) and the ``--explain`` description.
+
+Every field of ``summary.json`` is described once, in ``docs/summary.md``: the scene's
+metrics only under ``metrics`` (with their descriptions under ``metrics_doc``), the run's own
+figures at the top level, and the timing figures of one session of the run on one clock
+(:class:`Session`): ``startup_seconds + steady_seconds + finish_seconds = wall_seconds``."""
 
 from __future__ import annotations
 
@@ -7,6 +12,8 @@ import dataclasses
 import datetime as _dt
 import os
 import platform
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from tisph.base.backend import current as current_backend
@@ -75,16 +82,70 @@ def scene_metadata(scene, model, t_end: float, opts) -> dict:
     }
 
 
-def summary(scene, sim, opts, metrics: dict, complete: bool) -> dict:
+@dataclass(frozen=True)
+class Session:
+    """The clock of one session of a run (a fresh run, or one ``resume`` of it).
+
+    ``origin``: the ``time.perf_counter()`` time its figures count from: the start of the
+    process for the command line (``runner.PROCESS_START``: imports included), the call of
+    :func:`tisph.run` / ``run_sequence`` otherwise; the same origin as the
+    :class:`~tisph.engine.simulation.Simulation`'s ``startup_origin``. ``first_step`` and
+    ``first_time``: the iteration and time it started from (0 for a fresh run, the
+    checkpoint's for a resumed one); ``earlier_seconds``: the seconds the earlier sessions
+    spent in the stepping loop up to that checkpoint (its ``wall_seconds``)."""
+
+    origin: float
+    first_step: int = 0
+    first_time: float = 0.0
+    earlier_seconds: float = 0.0
+
+
+def timing(sim, session: Session, now: float | None = None) -> dict:
+    """The session's timing figures, all on one clock from ``session.origin`` to ``now``
+    (default: this call), so that they add up:
+
+    - ``wall_seconds`` = now - origin: the whole session, start-up included;
+    - ``startup_seconds`` = origin to the end of the session's first step (imports for the
+      command line, the backend, the model's build, the JIT compile of the step's kernels);
+    - ``steady_seconds``: the end of the first step to the end of the last (``steady_steps``
+      steps; ``step_seconds`` their mean);
+    - ``finish_seconds`` = wall - startup - steady: after the last step (the callbacks'
+      finalisation, the metrics and the scene's analysis).
+
+    startup and steady are the Simulation's own (from its ``startup_origin``, which the
+    runner sets to ``origin``), hence startup + steady = (end of the last step) - origin
+    <= now - origin = wall. Without a step the session was all start-up: startup_seconds is
+    None and finish_seconds = wall_seconds."""
+    now = time.perf_counter() if now is None else now
+    wall = now - session.origin
+    startup = sim.startup_seconds
+    steady = sim.steady_seconds if startup is not None else None
+    steps = sim.iteration - session.first_step
+    out = {
+        "wall_seconds": wall,
+        "startup_seconds": startup,
+        "steady_seconds": steady,
+        "finish_seconds": wall - (startup or 0.0) - (steady or 0.0),
+        "session_steps": steps,
+        "steady_steps": sim.steady_steps,
+        "step_seconds": (steady / sim.steady_steps if sim.steady_steps else None),
+        "particle_steps_per_second": (sim.model.state.n * steps / wall if wall > 0 else None),
+        "particle_steps_per_second_steady": sim.particle_steps_per_second_steady,
+    }
+    if session.first_step:
+        out["resumed_from"] = {"step": session.first_step, "time": session.first_time,
+                               "earlier_seconds": session.earlier_seconds}
+    return out
+
+
+def summary(scene, sim, opts, metrics: dict, complete: bool, session: Session) -> dict:
+    """The contents of ``summary.json`` (``docs/summary.md`` describes every field): the
+    run's figures at the top level, the scene's ``metrics`` once, under ``metrics``."""
     cur = current_backend() or {}
     return {
         "scene": scene.name, "complete": complete, "particles": sim.model.state.n,
         "steps": sim.iteration, "sim_time": sim.time, "t_end": sim.t_end,
-        "wall_seconds": sim.wall_seconds,
-        "particle_steps_per_second": sim.particle_steps_per_second,
-        "startup_seconds": sim.startup_seconds,
-        "step_seconds": (sim.steady_seconds / sim.steady_steps if sim.steady_steps else None),
-        "particle_steps_per_second_steady": sim.particle_steps_per_second_steady,
+        **timing(sim, session),
         "arch": opts.arch, "arch_actual": cur.get("actual"), "precision": opts.precision,
         "threads": opts.threads, "version": __version__,
         "machine": machine(),
@@ -92,5 +153,5 @@ def summary(scene, sim, opts, metrics: dict, complete: bool) -> dict:
         "last_dt": sim.dt, "dt_limited_by": sim.model.limiter.last.get("limited_by"),
         "cfl": sim.model.limiter.c["cfl"], "cfl_capped": sim.model.limiter.cfl_capped,
         "metrics_doc": scene.metrics_doc,
-        "metrics": metrics, **{k: v for k, v in metrics.items() if not isinstance(v, list)},
+        "metrics": metrics,
     }

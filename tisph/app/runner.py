@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tisph.app.run_record import explain, scene_metadata, summary
+from tisph.app.run_record import Session, explain, scene_metadata, summary
 from tisph.base.backend import init as start_backend
 from tisph.base.errors import (
     InstabilityError,
@@ -34,11 +34,12 @@ from tisph.services.io.jsonfile import load_json
 from tisph.services.reliability.lock import LOCK, check_free
 
 #: when this module was imported: for ``python -m tisph`` the start of the process, the
-#: origin of a command-line run's ``startup_seconds`` (imports included)
+#: origin of a command-line run's timing figures (``wall_seconds``, ``startup_seconds``:
+#: imports included; see :class:`~tisph.app.run_record.Session`)
 PROCESS_START = time.perf_counter()
 
-__all__ = ["RunOptions", "RunResult", "explain", "load_json", "run_scene", "run_sequence",
-           "scene_metadata", "summary"]
+__all__ = ["RunOptions", "RunResult", "Session", "explain", "load_json", "run_scene",
+           "run_sequence", "scene_metadata", "summary"]
 
 
 @dataclass
@@ -215,8 +216,9 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
     None runs in memory. ``checkpoint``: (checkpoint, path) from
     :func:`~tisph.services.reliability.checkpoint.load_checkpoint` to continue from
     (resume); a fresh run writes ``scene.json`` instead. ``scene_callbacks``: off for a bare
-    advance without the scene's samplers. ``started``: the perf_counter time
-    ``startup_seconds`` counts from (default: now). Raises InstabilityError (diagnosis
+    advance without the scene's samplers. ``started``: the perf_counter time the
+    session's timing figures count from (``wall_seconds``, ``startup_seconds``; default:
+    now; the command line passes the process start). Raises InstabilityError (diagnosis
     written), RunStopped (a signal: checkpoint and summary written), OutputWriteError (a
     write failed)."""
     started = time.perf_counter() if started is None else started
@@ -262,13 +264,16 @@ def _advance(scene, model, t_end, opts, run_dir, guard, checkpoint, estimate,
         from tisph.services.reliability.checkpoint import restore
 
         restore(sim, checkpoint[0])
+    # one clock for the session's figures: the Simulation's start-up counts from the same
+    # origin, so startup + steady <= wall (run_record.timing)
+    session = Session(started, sim.iteration, sim.time, sim.wall_seconds)
     if estimate is not None and opts.progress:
         import sys
 
         print(f"tisph {scene.name}: {model.state.n} particles, t_end={t_end:g}; {estimate}",
               file=sys.stderr)
-    s = execute(scene, sim, opts, run_dir, guard.stop if guard is not None else None,
-                movie_missing, watch)
+    s = execute(scene, sim, opts, session, run_dir,
+                guard.stop if guard is not None else None, movie_missing, watch)
     return RunResult(s, run_dir, scene, sim)
 
 
@@ -329,13 +334,13 @@ def scene_metrics(scene, sim, run_dir: Path | None, watch=None) -> tuple[dict, d
     return metrics, dict(null)
 
 
-def execute(scene, sim, opts: RunOptions, run_dir: Path | None, stop=None,
-            movie_missing: str | None = None, watch=None) -> dict:
+def execute(scene, sim, opts: RunOptions, session: Session, run_dir: Path | None,
+            stop=None, movie_missing: str | None = None, watch=None) -> dict:
     """Advance ``sim`` to its end and write the summary (with a ``run_dir``); returns it.
+    ``session``: the clock of its timing figures.
 
     Raises InstabilityError (diagnosis written), RunStopped (a signal: checkpoint and summary
     written), OutputWriteError (a write failed: the earlier checkpoints kept)."""
-    t0 = time.perf_counter()
     if stop is not None:
         stop.bind(sim)
     try:
@@ -345,38 +350,38 @@ def execute(scene, sim, opts: RunOptions, run_dir: Path | None, stop=None,
             from tisph.services.reliability.watch import write_diagnosis
 
             write_diagnosis(run_dir, sim, exc)
-            write_json(run_dir / "summary.json",
-                       summary(scene, sim, opts, {"instability": str(exc)}, complete=False))
+            s = summary(scene, sim, opts, {}, complete=False, session=session)
+            s["instability"] = str(exc)
+            write_json(run_dir / "summary.json", s)
         raise
     except OSError as exc:
         if run_dir is None:
             raise
-        raise write_failure(scene, sim, opts, run_dir, exc) from None
+        raise write_failure(scene, sim, opts, session, run_dir, exc) from None
     if stop is not None and stop.signum is not None and not sim.completed:
-        s = summary(scene, sim, opts, {}, complete=False)
+        s = summary(scene, sim, opts, {}, complete=False, session=session)
         s.update(stopped="signal", signal=stop.name, resume=f"python -m tisph resume {run_dir}")
         _write(run_dir, "summary.json", s)
         raise RunStopped(f"stopped by {stop.name} at step {sim.iteration}, t={sim.time:.6g}: "
                          f"checkpoint and summary written; `python -m tisph resume {run_dir}` "
                          "continues", stop.signum)
     try:
-        s = finish_run(scene, sim, opts, run_dir, movie_missing, watch)
+        s = finish_run(scene, sim, opts, session, run_dir, movie_missing, watch)
     except OSError as exc:
         if run_dir is None:
             raise
-        raise write_failure(scene, sim, opts, run_dir, exc) from None
-    s["total_seconds"] = time.perf_counter() - t0
+        raise write_failure(scene, sim, opts, session, run_dir, exc) from None
     if run_dir is not None:
         _write(run_dir, "summary.json", s)  # last: its presence means the run is complete
     return s
 
 
-def finish_run(scene, sim, opts: RunOptions, run_dir: Path | None, movie_missing: str | None,
-               watch=None) -> dict:
+def finish_run(scene, sim, opts: RunOptions, session: Session, run_dir: Path | None,
+               movie_missing: str | None, watch=None) -> dict:
     """After the last step: the metrics and analysis, the no-movie note, the report; the
-    summary (not yet written)."""
+    summary (not yet written; its ``wall_seconds`` ends once the metrics are computed)."""
     metrics, null = scene_metrics(scene, sim, run_dir, watch)
-    s = summary(scene, sim, opts, metrics, complete=sim.completed)
+    s = summary(scene, sim, opts, metrics, complete=sim.completed, session=session)
     if null:
         s["metrics_null"] = null
     if run_dir is None:
@@ -394,14 +399,14 @@ def finish_run(scene, sim, opts: RunOptions, run_dir: Path | None, movie_missing
     return s
 
 
-def write_failure(scene, sim, opts: RunOptions, run_dir: Path, exc: OSError) \
-        -> OutputWriteError:
+def write_failure(scene, sim, opts: RunOptions, session: Session, run_dir: Path,
+                  exc: OSError) -> OutputWriteError:
     """The error for a write that failed during the run (a full disk, an I/O error); a
     summary saying so is written if the disk still takes it."""
     from tisph.services.reliability.checkpoint import newest_checkpoint_line
 
     kept = newest_checkpoint_line(run_dir)
-    s = summary(scene, sim, opts, {}, complete=False)
+    s = summary(scene, sim, opts, {}, complete=False, session=session)
     s.update(stopped="write_error", error=_oneline(exc))
     try:
         write_json(run_dir / "summary.json", s)
