@@ -13,8 +13,10 @@ class or instance; :func:`scenes` lists the built-in scenes and those of the ``t
 entry points. The lower level is public too: a :class:`Scene` builds a :class:`ModelSpec`,
 a :class:`Model` is built from it, a :class:`Simulation` advances the model and calls its
 :class:`Callback` objects on their schedules (:class:`IterationInterval`,
-:class:`TimeInterval`, :class:`WallTimeInterval`). Importing tisph does not import or start
-Taichi: the names below load on first use, and the backend starts with the first run.
+:class:`TimeInterval`, :class:`WallTimeInterval`). :func:`sweep` runs a study's runs as
+tasks on Dask ``distributed`` (``tisph.sweep(spec, client=None)``, :mod:`tisph.app.sweep`).
+Importing tisph does not import or start Taichi: the names below load on first use, and the
+backend starts with the first run.
 """
 
 import os as _os
@@ -42,6 +44,7 @@ _LAZY = {
     "FLUID": "engine.fields.kinds", "WALL": "engine.fields.kinds",
     "INLET": "engine.fields.kinds", "OUTLET": "engine.fields.kinds",
     "SPARE": "engine.fields.kinds",
+    "sweep": "app.sweep", "SweepResult": "app.sweep",
 }
 
 __all__ = ["InstabilityError", "RunStopped", "TooShortError", "UserError", "__version__",

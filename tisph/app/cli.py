@@ -1,6 +1,7 @@
 """Command line: ``python -m tisph SCENE [options]``, ``list``, ``render``, ``analyze``,
-``resume``, ``bench``. Every failure is one line on stderr and an exit status of its own
-(``EXIT_STATUSES``, listed in ``--help``; the error classes in :mod:`tisph.base.errors`)."""
+``resume``, ``bench``, ``sweep``. Every failure is one line on stderr and an exit status
+of its own (``EXIT_STATUSES``, listed in ``--help``; the error classes in
+:mod:`tisph.base.errors`)."""
 
 import argparse
 import json
@@ -18,7 +19,7 @@ from tisph.base.errors import (
 )
 from tisph.base.version import __version__
 
-COMMANDS = ("list", "render", "analyze", "resume", "bench")
+COMMANDS = ("list", "render", "analyze", "resume", "bench", "sweep")
 EXIT_STATUSES = """exit status:
   0 done   2 bad input, or the run folder is in use by another live run
   3 unstable (diagnosis in RUN/instability.json)   4 --out is not writable
@@ -104,6 +105,7 @@ usage:
   python -m tisph analyze RUN_DIR           recompute a run's analysis from its output
   python -m tisph render RUN_DIR [...]      re-render pictures from saved snapshots
   python -m tisph bench accuracy [...]      accuracy-versus-cost ladders
+  python -m tisph sweep SPEC.toml [...]     a study's runs as tasks on Dask (sweep.csv, .json)
 
 scenes: {', '.join(scenes())}
 run options: --arch cpu|gpu|cuda|vulkan|metal  --out DIR  --t-end T  --resolution R |
@@ -205,6 +207,12 @@ def _bench(argv):
     return bench_main(argv)
 
 
+def _sweep(argv):
+    from tisph.app.sweep import sweep_main
+
+    return sweep_main(argv)
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -218,9 +226,9 @@ def main(argv=None) -> int:
         if cmd == "list":
             _list()
             return 0
-        if cmd in ("resume", "analyze", "render", "bench"):
+        if cmd in ("resume", "analyze", "render", "bench", "sweep"):
             return {"resume": _resume, "analyze": _analyze, "render": _render,
-                    "bench": _bench}[cmd](argv[1:])
+                    "bench": _bench, "sweep": _sweep}[cmd](argv[1:])
         if len(argv) > 1 and argv[1] in ("-h", "--help"):
             from tisph.cases import get_scene
 

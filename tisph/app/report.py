@@ -1,0 +1,185 @@
+"""Tables and plots from a sweep's rows, shared by every study that runs as a sweep.
+
+:func:`write_accuracy` turns rows into the accuracy-against-cost report that ``tisph bench
+accuracy`` (and a spec with ``report = "accuracy"``) writes: ``accuracy.csv`` (the rows, the
+Pareto front marked), ``accuracy.md`` (the table; per scene and variant the fitted order
+error ≈ C·dx^p, the cost's order and what halving the error costs), ``accuracy.json`` (the
+command, the base ladders' orders, the fits, the rows) and ``accuracy.png`` (error against
+steady and against total seconds, log–log, every point labelled with its resolution and
+variant, the Pareto front drawn).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+from tisph.app.costmodel import GroupModel, fit_all, ok_rows, steady_seconds, total_seconds
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def pareto(rows: list[dict], time_key: str = "wall_seconds") -> set[int]:
+    """Indices of rows no other row of the same scene beats in both ``time_key`` and error."""
+    good = [i for i, r in enumerate(rows) if _finite(r.get("error")) and
+            _finite(r.get(time_key))]
+    front = set()
+    for i in good:
+        a = rows[i]
+        dominated = any(
+            rows[j]["scene"] == a["scene"] and rows[j][time_key] <= a[time_key]
+            and rows[j]["error"] <= a["error"]
+            and (rows[j][time_key] < a[time_key] or rows[j]["error"] < a["error"])
+            for j in good)
+        if not dominated:
+            front.add(i)
+    return front
+
+
+def orders(models: dict[tuple, GroupModel]) -> dict[str, float | None]:
+    """Per scene, the fitted order p of its ``base`` variant over three or more spacings
+    (None with fewer)."""
+    out: dict[str, float | None] = {}
+    for (scene, _, variant), m in models.items():
+        if variant == "base":
+            out[scene] = m.error.p if m.error is not None and m.error.n >= 3 else None
+        else:
+            out.setdefault(scene, None)
+    return out
+
+
+def fits_table(models: dict[tuple, GroupModel]) -> list[dict]:
+    """One record per fitted group: the error law, the cost laws (total and steady seconds
+    against dx), what halving the error costs in each, and over which spacings."""
+    recs = []
+    for (scene, t_end, variant), m in models.items():
+        e, c, st = m.error, m.cost, m.steady
+        recs.append({"scene": scene, "t_end": t_end, "variant": variant, "runs": len(m.rows),
+                     "error_C": e.C if e else None, "error_p": e.p if e else None,
+                     "error_spread": e.spread if e else None,
+                     "total_k": -c.p if c else None, "steady_k": -st.p if st else None,
+                     "halving_total": m.halving_factor(c),
+                     "halving_steady": m.halving_factor(st),
+                     "dx_range": list(e.x_range) if e else None})
+    return recs
+
+
+def _fmt(v, spec: str = ".4g") -> str:
+    return format(v, spec) if _finite(v) else "–"
+
+
+def accuracy_markdown(rows: list[dict], models: dict[tuple, GroupModel], command: str) -> str:
+    lines = [f"Command: `{command}`", "",
+             "| scene | variant | res | prec | N | steps | steady s | total s | "
+             "M p-steps/s steady | metric | error | Pareto |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        rate = r.get("particle_steps_per_second_steady")
+        lines.append(
+            f"| {r['scene']} | {r.get('variant', '')} | {r.get('resolution')} | "
+            f"{r.get('precision')} | {r.get('particles')} | {r.get('steps')} | "
+            f"{_fmt(steady_seconds(r), '.2f')} | {_fmt(total_seconds(r), '.1f')} | "
+            f"{_fmt(rate / 1e6 if _finite(rate) else None, '.3f')} | {r.get('metric')} | "
+            f"{_fmt(r.get('error'))} | {'*' if r.get('pareto') else ''} |")
+    order = orders(models)
+    lines += ["", "Observed order of convergence (slope of log error vs log dx, base ladder):",
+              ""]
+    lines += [f"- {s}: {o:.2f}" if o is not None else f"- {s}: n/a" for s, o in order.items()]
+    lines += ["", "Fits per variant over the runs measured: error ≈ C·dx^p (spread: the "
+              "largest factor by which a run lies off the law), time ∝ dx^−k; halving the "
+              "error multiplies the time by 2^(k/p).", ""]
+    for f in fits_table(models):
+        head = f"- {f['scene']}, {f['variant']} ({f['runs']} runs, t_end {f['t_end']:g}): "
+        if f["error_p"] is None:
+            lines.append(head + "one spacing, no fit")
+            continue
+        lines.append(
+            head + f"error ≈ {f['error_C']:.3g}·dx^{f['error_p']:.2f} (spread "
+            f"×{f['error_spread']:.2f}); steady time ∝ dx^−{_fmt(f['steady_k'], '.2f')}, "
+            f"total ∝ dx^−{_fmt(f['total_k'], '.2f')}: halving the error costs "
+            f"×{_fmt(f['halving_steady'], '.2f')} in steady time, "
+            f"×{_fmt(f['halving_total'], '.2f')} in total time")
+    return "\n".join(lines) + "\n"
+
+
+def plot_accuracy(path: Path, rows: list[dict], models: dict[tuple, GroupModel]) -> None:
+    """Error against steady seconds and against total seconds, log–log, one colour a scene,
+    one marker a variant, each point labelled ``resolution variant``, the Pareto front of
+    each panel drawn as a line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tisph.services.io.atomic import atomic_path
+
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), sharey=True)
+    scenes = sorted({r["scene"] for r in rows})
+    variants = sorted({r.get("variant", "base") for r in rows})
+    markers = "os^vD<>pPX*h"
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    order = orders(models)
+    for ax, key, label in ((axes[0], "_steady", "steady seconds (particles × steps / rate)"),
+                           (axes[1], "_total", "total seconds (the run's process)")):
+        pts = [dict(r, _steady=steady_seconds(r), _total=total_seconds(r)) for r in rows]
+        pts = [p for p in pts if _finite(p.get("error")) and p["error"] > 0
+               and _finite(p.get(key)) and p[key] > 0]
+        front = pareto(pts, key)
+        for si, s in enumerate(scenes):
+            col = colours[si % len(colours)]
+            mine = [i for i, p in enumerate(pts) if p["scene"] == s]
+            for i in mine:
+                p = pts[i]
+                mk = markers[variants.index(p.get("variant", "base")) % len(markers)]
+                ax.loglog(p[key], p["error"], mk, color=col, ms=6)
+                ax.annotate(f"{p.get('resolution')} {p.get('variant', '')}",
+                            (p[key], p["error"]), fontsize=6, xytext=(3, 3),
+                            textcoords="offset points")
+            fr = sorted((pts[i] for i in mine if i in front), key=lambda p: p[key])
+            o = order.get(s)
+            ax.loglog([p[key] for p in fr], [p["error"] for p in fr], "-", color=col, lw=1.2,
+                      label=f"{s}" + (f" (order {o:.2f})" if o is not None else ""))
+        ax.set_xlabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("error against the reference")
+    fig.suptitle("accuracy against cost (lines: Pareto front; labels: resolution variant)")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png", bbox_inches="tight")
+    plt.close(fig)
+
+
+def write_accuracy(out: Path, rows: list[dict], command: str) -> dict:
+    """The accuracy report of ``rows`` into ``out``; returns what accuracy.json holds."""
+    from tisph.app.sweep import flat
+    from tisph.services.io.atomic import atomic_path, write_json, write_text
+
+    out = Path(out)
+    kept = {id(r) for r in ok_rows(rows)}
+    rows = [dict(r) for r in rows if id(r) in kept or r.get("status") == "unstable"]
+    front = pareto([dict(r, _t=total_seconds(r)) for r in rows], "_t")
+    for i, r in enumerate(rows):
+        r["pareto"] = i in front
+        r["steady_seconds"] = steady_seconds(r)
+        r["total_seconds"] = total_seconds(r)
+    models = fit_all(rows)
+    flats = [dict(flat(r), pareto=r["pareto"], steady_seconds=r["steady_seconds"],
+                  total_seconds=r["total_seconds"]) for r in rows]
+    keys: list[str] = []
+    for f in flats:
+        keys += [k for k in f if k not in keys]
+    with atomic_path(out / "accuracy.csv") as tmp:
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=keys)
+            w.writeheader()
+            w.writerows(flats)
+    write_text(out / "accuracy.md", accuracy_markdown(rows, models, command))
+    data = {"command": command, "orders": orders(models), "fits": fits_table(models),
+            "rows": rows}
+    write_json(out / "accuracy.json", data)
+    if rows:
+        plot_accuracy(out / "accuracy.png", rows, models)
+    return data
