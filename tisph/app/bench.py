@@ -2,20 +2,23 @@
 
 Each scene declares its ladder (``Scene.accuracy_ladder``): four or more resolutions and
 variants that trade accuracy for time (kernel, h/dx, wall treatment, δ-SPH, f32/f64, SPS and
-wall functions); by default every scene that declares one runs. For every run:
-particles, steps, wall seconds, particle-steps/s and the error against the scene's reference
-(analytic; Ghia et al.; for the BFS its reference reattachment length, ``Scene.reference_error``).
-Writes ``accuracy.csv``, ``accuracy.md`` (with the observed order of convergence per scene) and
-``accuracy.png`` (error against wall time, log–log, Pareto front marked).
+wall functions); by default every scene that declares one runs. The ladders become a sweep
+spec (:func:`accuracy_spec`; ``--write-spec`` writes it, as ``benchmarks/specs/accuracy*.toml``
+are), the sweep runs it on Dask (:mod:`tisph.app.sweep`), and the shared report module
+(:mod:`tisph.app.report`) turns its rows into ``accuracy.csv``, ``accuracy.md`` (the observed
+order per scene, the fits per variant), ``accuracy.json`` and ``accuracy.png`` (error against
+steady and total seconds, log–log, Pareto front drawn). Per run: particles, steps, seconds,
+steady particle-steps/s and the error against the scene's reference (analytic; Ghia et al.;
+for the BFS its reference reattachment length, ``Scene.reference_error``).
 """
 
-import csv
 import json
-import math
-import time
 from pathlib import Path
 
-from tisph.base.errors import InstabilityError, UserError
+from tisph.app.report import pareto
+from tisph.base.errors import UserError
+
+__all__ = ["accuracy_spec", "bench_main", "ladder", "pareto", "scene_ladder", "spec_toml"]
 
 
 def scene_ladder(scene: str, quick: bool):
@@ -35,118 +38,69 @@ def ladder(scene: str, quick: bool) -> list[dict]:
     return [{**r, "metric": lad.metric} for r in lad.runs(scene)]
 
 
-def run_one(job: dict) -> dict:
-    """One ladder run in memory (:func:`tisph.app.runner.run_sequence` without an output folder,
-    the instability watch on), on the running backend's arch and threads; its row."""
-    from tisph.app.runner import RunOptions, make_scene, run_sequence
-    from tisph.base import backend
-
-    cur = backend.current()
-    sets = dict(job["set"])
-    sets["resolution"] = job["resolution"]
-    opts = RunOptions(arch=cur["arch"] if cur else "cpu",
-                      precision=job.get("precision") or "f32",
-                      threads=cur["threads"] if cur else None, t_end=job["t_end"], sets=sets,
-                      render=False, progress=False)
-    scene, t_end = make_scene(job["scene"], opts)
-    t0 = time.perf_counter()
-    r = run_sequence(scene, t_end, opts)
-    wall = time.perf_counter() - t0
-    sim, model = r.sim, r.sim.model
-    metric = job["metric"]
-    err = scene.reference_error(metric, r.metrics)
-    return {"scene": job["scene"], "variant": job["variant"], "resolution": job["resolution"],
-            "precision": job.get("precision") or "f32", "particles": model.state.n,
-            "dx": model.dx, "steps": sim.iteration, "t_end": job["t_end"],
-            "wall_seconds": wall, "sim_seconds": sim.wall_seconds,
-            "particle_steps_per_second": sim.particle_steps_per_second,
-            "metric": metric, "error": err, "status": "ok"}
+def accuracy_spec(scenes: list[str], quick: bool) -> dict:
+    """The sweep spec of the scenes' ladders (the source of ``benchmarks/specs/accuracy*.toml``):
+    one ``[[runs]]`` block a variant, its resolutions a grid, its precision the variant's, the
+    ladder's metric and label on every row."""
+    blocks: list[dict] = []
+    for scene in scenes:
+        lad = scene_ladder(scene, quick)
+        for run in lad.runs(scene):
+            prec = run["precision"] or "f32"
+            last = blocks[-1] if blocks else None
+            if last is not None and last["scenes"] == [scene] and \
+                    last["variant"] == run["variant"] and last["set"] == run["set"] and \
+                    last["grid"].get("precision", ["f32"]) == [prec]:
+                last["grid"]["resolution"].append(run["resolution"])
+                continue
+            grid = {"resolution": [run["resolution"]]}
+            if prec != "f32":
+                grid["precision"] = [prec]
+            blocks.append({"scenes": [scene], "t_end": run["t_end"], "metric": lad.metric,
+                           "variant": run["variant"], "set": dict(run["set"]), "grid": grid})
+    return {"name": "accuracy-quick" if quick else "accuracy", "report": "accuracy",
+            "runs": blocks}
 
 
-def observed_order(rows: list[dict]) -> float | None:
-    """Least-squares slope of log(error) against log(dx) over the base ladder."""
-    import numpy as np
-
-    pts = [(r["dx"], r["error"]) for r in rows
-           if r["variant"] == "base" and r["error"] > 0 and math.isfinite(r["error"])]
-    if len(pts) < 3:
-        return None
-    x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
-    return float(np.polyfit(x, y, 1)[0])
-
-
-def pareto(rows: list[dict]) -> set[int]:
-    """Indices of runs no other run of the same scene beats in both wall time and error."""
-    front = set()
-    for i, a in enumerate(rows):
-        if not math.isfinite(a["error"]):
-            continue
-        dominated = any(b["scene"] == a["scene"] and b["wall_seconds"] <= a["wall_seconds"]
-                        and b["error"] <= a["error"] and (b["wall_seconds"] < a["wall_seconds"]
-                                                          or b["error"] < a["error"])
-                        for b in rows if math.isfinite(b["error"]))
-        if not dominated:
-            front.add(i)
-    return front
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(f"no TOML form for {type(v).__name__}")
 
 
-def write_outputs(out: Path, rows: list[dict], command: str) -> None:
-    import matplotlib
+def spec_toml(spec: dict, header: str) -> str:
+    """``spec`` (top-level scalars and a ``runs`` list of flat blocks) as TOML text."""
+    lines = [f"# {ln}" if ln else "#" for ln in header.splitlines()]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in spec.items() if k != "runs"]
+    for block in spec.get("runs", []):
+        lines += ["", "[[runs]]"] + [f"{k} = {_toml_value(v)}" for k, v in block.items()]
+    return "\n".join(lines) + "\n"
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    from tisph.services.io.atomic import atomic_path, write_json, write_text
-
-    front = pareto(rows)
-    for i, r in enumerate(rows):
-        r["pareto"] = i in front
-    keys = list(rows[0].keys())
-    with atomic_path(out / "accuracy.csv") as tmp:
-        with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=keys)
-            w.writeheader()
-            w.writerows(rows)
-    scenes = sorted({r["scene"] for r in rows})
-    orders = {s: observed_order([r for r in rows if r["scene"] == s]) for s in scenes}
-    lines = [f"Command: `{command}`", "",
-             "| scene | variant | res | prec | N | steps | wall s | M p-steps/s | metric | "
-             "error | Pareto |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['scene']} | {r['variant']} | {r['resolution']} | {r['precision']} | "
-                     f"{r['particles']} | {r['steps']} | {r['wall_seconds']:.1f} | "
-                     f"{r['particle_steps_per_second'] / 1e6:.2f} | {r['metric']} | "
-                     f"{r['error']:.4g} | {'*' if r['pareto'] else ''} |")
-    lines += ["", "Observed order of convergence (slope of log error vs log dx, base ladder):",
-              ""] + [f"- {s}: {orders[s]:.2f}" if orders[s] is not None else f"- {s}: n/a"
-                     for s in scenes]
-    write_text(out / "accuracy.md", "\n".join(lines) + "\n")
-    write_json(out / "accuracy.json", {"command": command, "orders": orders, "rows": rows})
-    fig, ax = plt.subplots(figsize=(7, 5))
-    for s in scenes:
-        rs = [r for r in rows if r["scene"] == s and r["error"] > 0 and
-              math.isfinite(r["error"])]
-        if not rs:
-            continue
-        pts = ax.loglog([r["wall_seconds"] for r in rs], [r["error"] for r in rs], "o",
-                        label=f"{s} ({rs[0]['metric']})")
-        fr = sorted([r for r in rs if r["pareto"]], key=lambda r: r["wall_seconds"])
-        ax.loglog([r["wall_seconds"] for r in fr], [r["error"] for r in fr], "-",
-                  color=pts[0].get_color(), lw=1.5)
-    ax.set_xlabel("wall time [s]")
-    ax.set_ylabel("error against reference")
-    ax.set_title("accuracy against cost (lines: Pareto front)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    with atomic_path(out / "accuracy.png") as tmp:
-        fig.savefig(tmp, dpi=110, format="png", bbox_inches="tight")
-    plt.close(fig)
+def spec_header(quick: bool) -> str:
+    flag = " --quick" if quick else ""
+    return (f"Generated from the scenes' accuracy ladders (Scene.accuracy_ladder) by\n"
+            f"  python -m tisph bench accuracy{flag} --write-spec FILE\n"
+            "do not edit: change a scene's ladder and regenerate. Run it with\n"
+            f"  python -m tisph sweep benchmarks/specs/{accuracy_spec([], quick)['name']}.toml")
 
 
 def bench_main(argv: list[str]) -> int:
-    import sys
-
+    """``tisph bench accuracy``: the ladders' spec run as a sweep (one task a run, on a
+    LocalCluster or ``--scheduler``), its rows turned into the accuracy report
+    (:func:`tisph.app.report.write_accuracy`) in ``--out``; the run folders in ``--runs``
+    (default OUT/runs), where a rerun skips what is finished."""
     from tisph.app.cliparse import Parser
+    from tisph.app.report import write_accuracy
+    from tisph.app.sweep import sweep
 
     p = Parser(prog="tisph bench", description="Benchmarks.")
     p.add_argument("what", choices=["accuracy"])
@@ -154,6 +108,15 @@ def bench_main(argv: list[str]) -> int:
                    help="comma-separated (default: every scene with an accuracy ladder)")
     p.add_argument("--quick", action="store_true", help="small ladders, a few minutes")
     p.add_argument("--out", default="benchmarks/results/accuracy")
+    p.add_argument("--runs", help="the sweep's folder: its rows and run folders "
+                   "(default: OUT/runs)")
+    p.add_argument("--workers", type=int, help="LocalCluster workers (default: CPUs over "
+                   "--threads-per-run)")
+    p.add_argument("--threads-per-run", type=int, default=1)
+    p.add_argument("--scheduler", help="a Dask scheduler's address")
+    p.add_argument("--write-spec", metavar="FILE",
+                   help="write the ladders' sweep spec to FILE and run nothing")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     a = p.parse_args(argv)
     from tisph.cases import scenes as all_scenes
 
@@ -165,29 +128,26 @@ def bench_main(argv: list[str]) -> int:
         if s not in all_scenes():
             raise UserError(f"bench accuracy: unknown scene {s!r}")
         scene_ladder(s, a.quick)
+    spec = accuracy_spec(names, a.quick)
+    if a.write_spec:
+        from tisph.services.io.atomic import write_text
+
+        write_text(Path(a.write_spec), spec_toml(spec, spec_header(a.quick)))
+        print(json.dumps({"spec": a.write_spec, "runs": len(spec["runs"])}))
+        return 0
     out = Path(a.out)
-    jobs = [j for s in names for j in ladder(s, a.quick)]
-    rows = []
-    for job in sorted(jobs, key=lambda j: j.get("precision") or "f32"):
-        try:
-            r = run_one(job)
-        except UserError as exc:  # e.g. a scene not built in this version
-            print(f"skip {job['scene']} {job['variant']}: {exc}", file=sys.stderr)
-            continue
-        except InstabilityError as exc:  # a variant that does not hold is a result too
-            print(f"unstable {job['scene']} {job['variant']}: {exc}", file=sys.stderr)
-            r = {"scene": job["scene"], "variant": job["variant"],
-                 "resolution": job["resolution"], "precision": job.get("precision") or "f32",
-                 "particles": 0, "dx": float("nan"), "steps": 0, "t_end": job["t_end"],
-                 "wall_seconds": float("nan"), "sim_seconds": float("nan"),
-                 "particle_steps_per_second": 0.0, "metric": job["metric"],
-                 "error": float("nan"), "status": "unstable"}
-        rows.append(r)
-        print(f"{r['scene']:13s} {r['variant']:32s} res={r['resolution']:<4d} "
-              f"N={r['particles']:<7d} {r['wall_seconds']:7.1f} s  {r['metric']}="
-              f"{r['error']:.4g}", flush=True)
-    if not rows:
+    spec["report"] = None
+    command = "python -m tisph bench " + " ".join(argv)
+    r = sweep({k: v for k, v in spec.items() if v is not None},
+              out=a.runs or out / "runs", workers=a.workers,
+              threads_per_run=a.threads_per_run, scheduler=a.scheduler,
+              progress=not a.quiet, command=command)
+    for row in r.rows:
+        print(f"{row['scene']:13s} {row['variant']:32s} res={row['resolution']!s:<4s} "
+              f"N={row['particles']!s:<7s} {row['status']:8s} {row['metric']}="
+              f"{row['error'] if row['error'] is not None else 'n/a'}", flush=True)
+    if not any(row["status"] in ("done", "resumed", "skipped") for row in r.rows):
         raise UserError("bench accuracy: no run completed")
-    write_outputs(out, rows, "python -m tisph bench " + " ".join(argv))
-    print(json.dumps({"out": str(out), "runs": len(rows)}))
+    write_accuracy(out, r.rows, command)
+    print(json.dumps({"out": str(out), "runs": len(r.rows), "sweep": r.line()}))
     return 0

@@ -125,6 +125,19 @@ class GroupModel:
         return (self.startup or 0.0) + particles * self.steps(dx) * self.t_end / self.rate
 
 
+def row_settings(row: dict) -> dict:
+    """The settings a row was run at, resolution aside: its ``set`` and precision; for the
+    rows of ``bench accuracy`` before it ran as a sweep, which carry no ``set``, the ones its
+    variant label spells (``kernel=cubic,h_ratio=1.2``; ``base``: none)."""
+    sets = row.get("set")
+    if sets is None:
+        label = row.get("variant") or "base"
+        sets = dict(part.split("=", 1) for part in label.split(",") if "=" in part)
+    sets = {k: v for k, v in sets.items() if k != "resolution"}
+    precision = sets.pop("precision", None) or row.get("precision") or "f32"
+    return {"set": sets, "precision": precision}
+
+
 def fit_group(key: tuple, rows: list[dict]) -> GroupModel:
     scene, t_end, variant = key
     err = power_fit([r.get("dx") for r in rows], [r.get("error") for r in rows])
@@ -137,10 +150,7 @@ def fit_group(key: tuple, rows: list[dict]) -> GroupModel:
     rate = math.exp(statistics.fmean(math.log(x) for x in rates)) if rates else None
     ups = [r["startup_seconds"] for r in rows if r.get("startup_seconds") is not None]
     lengths = [r["dx"] * r["resolution"] for r in rows if r.get("dx") and r.get("resolution")]
-    first = rows[0]
-    settings = {"set": {k: v for k, v in (first.get("set") or {}).items()
-                        if k != "resolution"},
-                "precision": first.get("precision") or "f32"}
+    settings = row_settings(rows[0])
     return GroupModel(scene, t_end, variant, rows, err, steps, cost, steady, rate,
                       statistics.median(ups) if ups else None,
                       statistics.median(lengths) if lengths else None, settings)

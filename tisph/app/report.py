@@ -71,6 +71,10 @@ def _fmt(v, spec: str = ".4g") -> str:
     return format(v, spec) if _finite(v) else "–"
 
 
+def _neg(k) -> str:
+    return format(-k, ".2f") if _finite(k) else "?"
+
+
 def accuracy_markdown(rows: list[dict], models: dict[tuple, GroupModel], command: str) -> str:
     lines = [f"Command: `{command}`", "",
              "| scene | variant | res | prec | N | steps | steady s | total s | "
@@ -98,8 +102,8 @@ def accuracy_markdown(rows: list[dict], models: dict[tuple, GroupModel], command
             continue
         lines.append(
             head + f"error ≈ {f['error_C']:.3g}·dx^{f['error_p']:.2f} (spread "
-            f"×{f['error_spread']:.2f}); steady time ∝ dx^−{_fmt(f['steady_k'], '.2f')}, "
-            f"total ∝ dx^−{_fmt(f['total_k'], '.2f')}: halving the error costs "
+            f"×{f['error_spread']:.2f}); steady time ∝ dx^{_neg(f['steady_k'])}, "
+            f"total ∝ dx^{_neg(f['total_k'])}: halving the error costs "
             f"×{_fmt(f['halving_steady'], '.2f')} in steady time, "
             f"×{_fmt(f['halving_total'], '.2f')} in total time")
     return "\n".join(lines) + "\n"
@@ -108,7 +112,7 @@ def accuracy_markdown(rows: list[dict], models: dict[tuple, GroupModel], command
 def plot_accuracy(path: Path, rows: list[dict], models: dict[tuple, GroupModel]) -> None:
     """Error against steady seconds and against total seconds, log–log, one colour a scene,
     one marker a variant, each point labelled ``resolution variant``, the Pareto front of
-    each panel drawn as a line."""
+    each panel drawn as a line; the left legend gives each variant's fitted order p."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -128,20 +132,29 @@ def plot_accuracy(path: Path, rows: list[dict], models: dict[tuple, GroupModel])
         pts = [p for p in pts if _finite(p.get("error")) and p["error"] > 0
                and _finite(p.get(key)) and p[key] > 0]
         front = pareto(pts, key)
+        labelled = set()
         for si, s in enumerate(scenes):
             col = colours[si % len(colours)]
             mine = [i for i, p in enumerate(pts) if p["scene"] == s]
             for i in mine:
                 p = pts[i]
-                mk = markers[variants.index(p.get("variant", "base")) % len(markers)]
-                ax.loglog(p[key], p["error"], mk, color=col, ms=6)
+                var = p.get("variant", "base")
+                mk = markers[variants.index(var) % len(markers)]
+                fit = next((m.error for (sc, _, v), m in models.items()
+                            if sc == s and v == var and m.error is not None), None)
+                name = None
+                if (s, var) not in labelled and ax is axes[0]:
+                    labelled.add((s, var))
+                    name = f"{s} {var}" + (f": p = {fit.p:.2f}" if fit else "")
+                ax.loglog(p[key], p["error"], mk, color=col, ms=6, label=name)
                 ax.annotate(f"{p.get('resolution')} {p.get('variant', '')}",
                             (p[key], p["error"]), fontsize=6, xytext=(3, 3),
                             textcoords="offset points")
             fr = sorted((pts[i] for i in mine if i in front), key=lambda p: p[key])
             o = order.get(s)
             ax.loglog([p[key] for p in fr], [p["error"] for p in fr], "-", color=col, lw=1.2,
-                      label=f"{s}" + (f" (order {o:.2f})" if o is not None else ""))
+                      label=None if ax is axes[0] else
+                      f"{s} front" + (f" (base order {o:.2f})" if o is not None else ""))
         ax.set_xlabel(label)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
