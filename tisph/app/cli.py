@@ -1,6 +1,6 @@
 """Command line: ``python -m tisph SCENE [options]``, ``list``, ``render``, ``analyze``,
-``resume``, ``bench``, ``sweep``. Every failure is one line on stderr and an exit status
-of its own (``EXIT_STATUSES``, listed in ``--help``; the error classes in
+``resume``, ``bench``, ``sweep``, ``estimate``. Every failure is one line on stderr and an
+exit status of its own (``EXIT_STATUSES``, listed in ``--help``; the error classes in
 :mod:`tisph.base.errors`)."""
 
 import argparse
@@ -19,7 +19,7 @@ from tisph.base.errors import (
 )
 from tisph.base.version import __version__
 
-COMMANDS = ("list", "render", "analyze", "resume", "bench", "sweep")
+COMMANDS = ("list", "render", "analyze", "resume", "bench", "sweep", "estimate")
 EXIT_STATUSES = """exit status:
   0 done   2 bad input, or the run folder is in use by another live run
   3 unstable (diagnosis in RUN/instability.json)   4 --out is not writable
@@ -106,6 +106,7 @@ usage:
   python -m tisph render RUN_DIR [...]      re-render pictures from saved snapshots
   python -m tisph bench accuracy [...]      accuracy-versus-cost ladders
   python -m tisph sweep SPEC.toml [...]     a study's runs as tasks on Dask (sweep.csv, .json)
+  python -m tisph estimate SCENE [...]      particles, steps, time and error before a run
 
 scenes: {', '.join(scenes())}
 run options: --arch cpu|gpu|cuda|vulkan|metal  --out DIR  --t-end T  --resolution R |
@@ -213,6 +214,12 @@ def _sweep(argv):
     return sweep_main(argv)
 
 
+def _estimate(argv):
+    from tisph.app.estimate import estimate_main
+
+    return estimate_main(argv)
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -226,9 +233,9 @@ def main(argv=None) -> int:
         if cmd == "list":
             _list()
             return 0
-        if cmd in ("resume", "analyze", "render", "bench", "sweep"):
+        if cmd in ("resume", "analyze", "render", "bench", "sweep", "estimate"):
             return {"resume": _resume, "analyze": _analyze, "render": _render,
-                    "bench": _bench, "sweep": _sweep}[cmd](argv[1:])
+                    "bench": _bench, "sweep": _sweep, "estimate": _estimate}[cmd](argv[1:])
         if len(argv) > 1 and argv[1] in ("-h", "--help"):
             from tisph.cases import get_scene
 
