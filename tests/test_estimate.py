@@ -1,0 +1,105 @@
+"""``tisph estimate``: the step count of a fixed-dt run exactly, the error law fitted from sweep
+rows and the cheapest resolution for a target, the steady rate recorded for this CPU."""
+
+import json
+import math
+
+import pytest
+
+import tisph
+from tisph.app.cli import main
+from tisph.app.costmodel import power_fit
+from tisph.app.estimate import estimate, fixed_dt_steps, format_estimate
+from tisph.app.run_record import machine
+
+pytestmark = pytest.mark.xdist_group("estimate")
+
+
+def test_the_run_loops_float_arithmetic():
+    """The loop steps while t < t_end (1 − 1e-12) and cuts its last step to t_end: t_end/dt
+    rounded up, except where float sums land a hair short. 0.05/0.0013 = 38.46: 38 full steps
+    reach 0.0494, a 39th cut to 6e-4 ends the run. Ten sums of 0.1 give 0.9999999999999999,
+    short of 1 by 1e-16 but inside the 1e-12 tolerance: 10 steps, not 11. Fifty of 0.001 give
+    0.05000000000000003: 50."""
+    assert fixed_dt_steps(0.05, 0.0013) == 39
+    assert fixed_dt_steps(1.0, 0.1) == 10
+    assert fixed_dt_steps(0.05, 0.001) == 50
+
+
+def test_a_fixed_dt_run_takes_the_estimated_steps_exactly():
+    """Poiseuille at 8 across, dt = 1.3e-3 to t = 0.05: the limiter's criteria at |v| = U are
+    the acoustic 0.25 h/(c_s + U) = 0.25·0.1625/11 = 3.7e-3, the viscous 0.125 h²/(ν s) and
+    the force limit, all above 1.3e-3, so the fixed dt holds and the estimate's count is
+    exact: 39 (:func:`test_the_run_loops_float_arithmetic`); the run takes 39. Particles:
+    the periodic length is 12 list cells, 13.8 dx rounded to 14 dx; 14 × 8 fluid and
+    2 × 3 × 14 wall, 196; particle-steps 196 × 39 = 7,644. The printed estimate says so on
+    no more than a screen."""
+    e = estimate("poiseuille", resolution=8, sets={"dt": 0.0013}, t_end=0.05,
+                 min_seconds=0.2)
+    assert e["steps_exact"] and e["dt_limited_by"] == "fixed" and e["steps"] == 39
+    assert e["particles"] == 196 and e["particle_steps"] == 7644
+    assert e["dt_criteria"]["cfl"] == pytest.approx(0.25 * 0.1625 / 11, rel=0.02)
+    text = format_estimate(e)
+    assert 6 <= len(text.splitlines()) <= 24
+    assert "particles       196 " in text and "steps           39\n" in text
+    assert "particle-steps  7644\n" in text
+    assert math.isfinite(float(text.split("wall time       ~")[1].split()[0]))
+    r = tisph.run("poiseuille", resolution=8, t_end=0.05, params={"dt": 0.0013},
+                  render=False, quiet=True)
+    assert r.summary["steps"] == 39
+
+
+def test_the_error_law_the_target_and_the_recorded_rate_from_sweep_rows(tmp_path):
+    """Three rows of Poiseuille at t = 0.05, dt = 1.3e-3, on the law error = 0.5·dx exactly
+    (dx = 1/8, 1/16, 1/32: the channel's dx is 1/resolution), recorded on this CPU at this
+    thread count, 400 steps each at 1e5 particle-steps/s.
+
+    The fit gives C = 0.5 and p = 1, spread 1; at 8 across (dx = 0.125) the predicted error
+    is 0.0625. For a target of 0.01, dx = 0.02: resolution 50, whose channel is 30 spacings
+    long (its 0.6 length, above the 12 list cells' 0.28): 30 × 50 fluid and 2 × 3 × 30 wall,
+    1,680 particles, finer than the rows' finest (extrapolated). The rows' steady rate is
+    this machine's, so the wall time is start-up + 196 × 39 / 1e5 s."""
+    from tisph.base import backend
+
+    rows = [{"scene": "poiseuille", "variant": "dt=0.0013", "t_end": 0.05, "status": "done",
+             "resolution": r, "dx": 1.0 / r, "error": 0.5 / r, "set": {"dt": 0.0013},
+             "precision": "f32", "arch": "cpu", "steps": 400, "particles": 196,
+             "particle_steps_per_second_steady": 1.0e5, "startup_seconds": 3.0,
+             "cpu": machine()["cpu"], "threads": backend.current()["threads"]}
+            for r in (8, 16, 32)]
+    path = tmp_path / "sweep.json"
+    path.write_text(json.dumps({"rows": rows}))
+    e = estimate("poiseuille", resolution=8, sets={"dt": 0.0013}, t_end=0.05,
+                 rows=[str(path)], target=0.01, min_seconds=0.2)
+    m = e["error_model"]
+    assert m["C"] == pytest.approx(0.5, rel=1e-12) and m["p"] == pytest.approx(1.0, rel=1e-12)
+    assert m["runs"] == 3 and m["spread"] == pytest.approx(1.0, abs=1e-12)
+    assert e["predicted_error"] == pytest.approx(0.0625, rel=1e-12)
+    best = e["candidates"][0]
+    assert best["resolution"] == 50 and best["particles"] == 1680
+    assert best["predicted_error"] == pytest.approx(0.01, rel=1e-12) and best["extrapolated"]
+    assert e["rate"] == 1.0e5 and e["rate_source"].startswith("recorded")
+    assert e["seconds"] == pytest.approx(e["startup_seconds"] + 196 * 39 / 1.0e5, rel=1e-12)
+
+
+def test_power_fit_reports_how_far_the_rows_lie_off_the_law():
+    """Points on y = 2 x² except one doubled: the least-squares line in log–log misses each
+    point by a factor, the largest of which is its spread (between 1 and 2)."""
+    f = power_fit([1, 2, 4, 8], [2, 8, 64, 128])
+    assert 1.0 < f.spread < 2.0 and f.n == 4
+    exact = power_fit([1, 2, 4], [2, 8, 32])
+    assert exact.p == pytest.approx(2.0, rel=1e-12) and exact.solve(8.0) == \
+        pytest.approx(2.0, rel=1e-12)
+    assert power_fit([1, 1], [1, 2]) is None  # one spacing: no law
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["estimate", "no-such-scene"], "unknown scene"),
+    (["estimate", "poiseuille", "--target", "-1"], "--target must be a positive error"),
+    (["estimate", "poiseuille", "--set", "re=-1"], "--set re=-1"),
+])
+def test_bad_estimates_exit_2(argv, says, capsys):
+    """Refused before the calibration runs: one line, exit 2."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0]
