@@ -66,9 +66,14 @@ def cluster(tmp_path_factory):
         with Client(address, timeout="30s") as c:
             c.wait_for_workers(2, timeout=60)
         yield address
+        with Client(address, timeout="30s") as c:
+            c.shutdown()  # the scheduler closes its workers: quicker than a signal each
     finally:
-        for p in reversed(procs):
-            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.terminate()
         for p in procs:
             try:
                 p.wait(timeout=20)
@@ -149,7 +154,7 @@ class Broken(Poiseuille):
 
 
 def test_a_killed_worker_and_a_failing_run(cluster, tmp_path):
-    """On the separate cluster: a 2,000-step run whose worker is killed (SIGKILL) after the
+    """On the separate cluster: a 1,000-step run whose worker is killed (SIGKILL) after the
     run's first checkpoint, a run that always fails, and a short run.
 
     The killed worker's run gets SIGTERM from the kernel (PR_SET_PDEATHSIG), stops after its
@@ -158,7 +163,7 @@ def test_a_killed_worker_and_a_failing_run(cluster, tmp_path):
     the same run uninterrupted (in this process). The failing run (a scene whose metrics
     raise) is run twice, then recorded ``failed`` with its error; the short run completes."""
     (tmp_path / "broken.py").write_text(BROKEN)
-    long = {"scenes": ["poiseuille"], "t_end": 6.0, "checkpoint_every": 100,
+    long = {"scenes": ["poiseuille"], "t_end": 3.0, "checkpoint_every": 50,
             "grid": {"resolution": [10]}}
     spec = {"name": "kill", "runs": [long, {"scenes": ["broken.py"], "t_end": 0.05,
                                             "grid": {"resolution": [8]}},
@@ -187,7 +192,7 @@ def test_a_killed_worker_and_a_failing_run(cluster, tmp_path):
     rows = done["r"].rows
     assert [r["status"] for r in rows] == ["resumed", "failed", "done"]
     assert rows[1]["attempts"] == 2 and "broken on purpose" in rows[1]["message"]
-    ref = tisph.run("poiseuille", resolution=10, t_end=6.0, render=False, quiet=True,
+    ref = tisph.run("poiseuille", resolution=10, t_end=3.0, render=False, quiet=True,
                     threads=1)
     assert rows[0]["steps"] == ref.summary["steps"]
     assert rows[0]["metrics"] == json.loads(json.dumps(ref.metrics))
