@@ -24,6 +24,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from tisph.engine.physics.body_launch import BodyLaunch
+
 # points of the step where passes run, in this order
 STAGES = ("post_drift", "pre_rates", "post_rates", "post_step")
 # points of the step where per-particle updates run: right after the density is advanced (it
@@ -34,9 +36,12 @@ UPDATE_STAGES = ("after_density", "after_kick")
 
 @dataclass
 class Pass:
+    """A named step of the step. ``run(model, dt)`` runs it; a pass that declares its loops
+    as ``body`` may leave ``run`` out, and then runs its body in a launch of its own."""
+
     name: str
     stage: str
-    run: Callable[..., None]  # called as run(model, dt)
+    run: Callable[..., None] | None  # called as run(model, dt); None: the body's own launch
     doc: str = ""
     # whether the pass may change a particle's velocity, acceleration or eddy viscosity: the
     # time-step maxima are folded into the closing kick only when no post_step pass does
@@ -50,6 +55,13 @@ class Pass:
     # declare one run in a single launch, their loops still one after the other
     # (``engine/physics/launch.py``)
     body: Callable | None = None
+
+    def __post_init__(self):
+        if self.run is None:
+            if self.body is None:
+                raise ValueError(f"pass {self.name}: give run or body")
+            launch = BodyLaunch(self.body)
+            self.run = lambda model, dt: launch.run(dt)
 
 
 @dataclass

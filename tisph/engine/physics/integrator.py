@@ -177,14 +177,6 @@ class KickDriftKick(StepReductions):
             for update in ti.static(self._after_density):
                 update(i, dt)
 
-    @ti.kernel
-    def advance_density(self, dt: float):
-        self._advance_density(dt)
-
-    @ti.kernel
-    def closing_kick(self, dt: float):
-        self._closing_kick(dt)
-
     @ti.func
     def _closing_kick(self, dt):
         """v += ½Δt a (fluid), the ``after_kick`` updates, and the time-step maxima."""
@@ -213,15 +205,15 @@ class KickDriftKick(StepReductions):
         force pass (see the module docstring for why in this order)."""
         sp = model.stage_passes
         grad = model.interaction.describe()["velocity_gradient_terms"]
-        return ([Pass("density_pass", "step", lambda m, dt: m.interaction.density_pass(),
+        return ([Pass("density_pass", "step", None,
                       "drho/dt at (x^{n+1}, v^{n+1/2})"
                       + (" and the SPH velocity gradient for " + ", ".join(grad) if grad
                          else ""), body=model.interaction.density_body),
-                 Pass("advance_density", "step", lambda m, dt: self.advance_density(dt),
+                 Pass("advance_density", "step", None,
                       "rho += dt drho (fluid)" + describe_updates(self.after_density),
                       body=self._advance_density)]
                 + sp["pre_rates"]
-                + [Pass("force_pass", "step", lambda m, dt: m.interaction.force_pass(),
+                + [Pass("force_pass", "step", None,
                         "dv/dt at (x^{n+1}, rho^{n+1}, v^{n+1/2})",
                         body=model.interaction.force_body)]
                 + sp["post_rates"])
@@ -254,7 +246,7 @@ class KickDriftKick(StepReductions):
                         "rebuild Verlet list (and reorder by cell) when it may miss a pair "
                         "within the support (fields/neighbours.py)")]
                 + self.rate_passes(model)
-                + [Pass("closing_kick", "step", lambda m, dt: self.closing_kick(dt), closing,
+                + [Pass("closing_kick", "step", None, closing,
                         body=self._closing_kick)]
                 + model.stage_passes["post_step"])
 

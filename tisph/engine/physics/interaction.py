@@ -20,6 +20,7 @@ extrapolation, the same lag the density pass has for δ-SPH."""
 import taichi as ti
 
 from tisph.engine.fields.state import FLUID, INLET, OUTLET
+from tisph.engine.physics.body_launch import BodyLaunch
 
 
 @ti.data_oriented
@@ -38,6 +39,7 @@ class FusedInteraction:
         # which saves the integrator a reduction kernel a step; set by the integrator
         self.reduce_into = None
         self.reducing = False
+        self._combined_launch = None
 
     def fuse_reductions(self, red) -> None:
         """Before the first call of ``combined_pass``: also write max |v| and max |a| over
@@ -97,17 +99,12 @@ class FusedInteraction:
         for i in range(self.state.n):
             self._sweep(i, False, True)
 
-    @ti.kernel
-    def density_pass(self):
-        self.density_body(0.0)
-
-    @ti.kernel
-    def force_pass(self):
-        self.force_body(0.0)
-
-    @ti.kernel
-    def combined_pass(self):
-        self.combined_body(0.0)
+    def combined_pass(self) -> None:
+        """The one-sweep pass alone, outside a step (tests, benchmarks): its body in a launch
+        of its own (``effect.BodyLaunch``)."""
+        if self._combined_launch is None:
+            self._combined_launch = BodyLaunch(self.combined_body)
+        self._combined_launch.run(0.0)
 
     @ti.func
     def combined_body(self, dt):

@@ -29,13 +29,9 @@ class PointwiseSweep:
             for update in ti.static(self.funcs):
                 update(i, dt)
 
-    @ti.kernel
-    def run(self, dt: float):
-        self.body(dt)
-
     def as_pass(self, stage: str) -> Pass:
         names = [u.name for u in self.updates]
-        return Pass("+".join(names), stage, lambda model, dt: self.run(dt),
+        return Pass("+".join(names), stage, None,
                     "; ".join(f"{u.name}: {u.doc}" for u in self.updates), body=self.body)
 
 

@@ -111,7 +111,7 @@ class LeapfrogVerlet(StepReductions):
         self.nbrs.step_disp[None] = sd
 
     def rate_passes(self, model) -> list[Pass]:
-        return [Pass("combined_pass", "step", lambda m, dt: m.interaction.combined_pass(),
+        return [Pass("combined_pass", "step", None,
                      "one sweep: drho/dt and dv/dt at (x^n, v^n, rho^n), dissipative terms "
                      "at (v^{n-1}, rho^{n-1})",
                      body=model.interaction.combined_body)] + model.stage_passes["post_rates"]

@@ -132,10 +132,6 @@ class WallFunction(Effect):
                 s = s_lam
         return s
 
-    @ti.kernel
-    def _wall_shear_stress(self):
-        self._wall_shear_stress_body(0.0)
-
     @ti.func
     def _wall_shear_stress_body(self, dt):
         s = self.state
@@ -194,7 +190,7 @@ class WallFunction(Effect):
 
     def passes(self):
         stage = "pre_rates" if self.mode == "instantaneous" else "post_step"
-        return [Pass("wall_shear_stress", stage, lambda model, dt: self._wall_shear_stress(),
+        return [Pass("wall_shear_stress", stage, None,
                      f"tau_w from the log law at each wall particle ({self.mode}, "
                      f"{self.iterations} Newton iteration(s))", writes_motion=False,
                      body=self._wall_shear_stress_body)]

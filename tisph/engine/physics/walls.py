@@ -85,10 +85,6 @@ class GeneralisedWall(WallTreatment):
             vj = self.v_ghost[j]
         return vj
 
-    @ti.kernel
-    def _extrapolate(self):
-        self._extrapolate_body(0.0)
-
     @ti.func
     def _extrapolate_body(self, dt):
         s = self.state
@@ -121,8 +117,7 @@ class GeneralisedWall(WallTreatment):
                     self.v_ghost[w] = s.v[w]
 
     def passes(self):
-        return [Pass("wall_pressure_extrapolation", "pre_rates",
-                     lambda model, dt: self._extrapolate(),
+        return [Pass("wall_pressure_extrapolation", "pre_rates", None,
                      "wall p, rho and ghost velocity from nearby fluid (Adami 2012 eq. 22-27)",
                      body=self._extrapolate_body)]
 
