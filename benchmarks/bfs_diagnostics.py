@@ -27,10 +27,12 @@ def filter_width(params: dict, h_step: float) -> float:
 
 
 def diagnose(run: Path) -> dict:
-    params = json.loads((run / "scene.json").read_text())["params"]
+    from tisph.cases.base import upgrade_params
+
+    params = upgrade_params(json.loads((run / "scene.json").read_text())["params"])
     summary = json.loads((run / "summary.json").read_text())
     hs = (params["expansion_ratio"] - 1.0) / params["expansion_ratio"]
-    cs = params["cs"] if params.get("sps", True) else 0.0  # no SPS: nothing is modelled
+    cs = params["cs"] if params["closure"] == "sps" else 0.0  # no SPS: nothing is modelled
     delta = filter_width(params, hs)
     with h5py.File(run / "mean_field.h5", "r") as f:
         xs, ys = f["xs"][:], f["ys"][:]

@@ -55,12 +55,12 @@ RESULTS = HERE / "results" / "bfs_table1.json"
 DISSIPATION = HERE / "results" / "numerical_dissipation.json"
 ACCURATE = {"h_ratio": 1.6, "shifting": "on", "shifting_walls": "along",
             "inlet_density": "fluid_mean"}
-CLOSURES = {"none": ("standard SPH", {"sps": "off", "wall_function": "off"}),
+CLOSURES = {"none": ("standard SPH", {"closure": "none", "wall_function": "off"}),
             "sps": ("SPH + Smagorinsky (Δ = h) + wall functions", {}),
             "ml": ("SPH + mixing length (Escudier) + wall functions",
-                   {"sps": "off", "mixing_length": "on"}),
+                   {"closure": "mixing_length"}),
             "ke": ("SPH + k-epsilon (Launder & Spalding) + wall functions",
-                   {"sps": "off", "k_epsilon": "on"})}
+                   {"closure": "k_epsilon"})}
 #: shear-layer box in step heights: x from, x to, |y - h| at most
 SHEAR_LAYER = (0.5, 4.0, 0.25)
 

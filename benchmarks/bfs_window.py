@@ -19,6 +19,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tisph.cases import get_scene  # noqa: E402
+from tisph.cases.base import upgrade_params  # noqa: E402
 from tisph.cases.bfs.reattachment import (  # noqa: E402
     batch_means_interval,
     mean_reattachment_length,
@@ -28,7 +29,7 @@ from tisph.services.io.jsonfile import load_json  # noqa: E402
 
 def window_reattachment(run_dir: Path, t_from: float, t_to: float, merge: int = 1) -> dict:
     meta = load_json(run_dir / "scene.json")
-    scene = get_scene(meta["scene"])(meta["params"])
+    scene = get_scene(meta["scene"])(upgrade_params(meta["params"]))
     h = scene.h_step
     with h5py.File(run_dir / "mean_field.h5", "r") as f:
         xs, ys = f["xs"][()], f["ys"][()]

@@ -21,9 +21,9 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 VARIANTS = {
-    "bfs": [{}, {"sps": False}, {"wall_function": False}, {"density_diffusion": False},
-            {"sps": False, "wall_function": False},
-            {"sps": False, "wall_function": False, "density_diffusion": False}],
+    "bfs": [{}, {"closure": "none"}, {"wall_function": False}, {"density_diffusion": False},
+            {"closure": "none", "wall_function": False},
+            {"closure": "none", "wall_function": False, "density_diffusion": False}],
     "poiseuille": [{}, {"density_diffusion": False}, {"viscosity": "none"},
                    {"viscosity": "cleary"}],
 }

@@ -10,7 +10,7 @@ where S' is everything that is not the mean: the 2D eddies the run resolves and 
 own velocity noise. The second part makes production that the model's constants do not
 expect, and a k–ε run fed so produces more k, more ν_T and a shorter bubble than the same
 model on a grid. This script measures both parts from a finished ``bfs`` run with
-``k_epsilon=on`` (the ``ke`` rows of ``benchmarks/bfs_table1.py``):
+``closure=k_epsilon`` (the ``ke`` rows of ``benchmarks/bfs_table1.py``):
 
     python benchmarks/k_epsilon_budget.py RUN [RUN ...]
 
@@ -58,9 +58,11 @@ def budget(run: Path) -> dict:
     from tisph.services.io.snapshots import list_snapshots, read_snapshot
 
     meta = json.loads((run / "scene.json").read_text())
-    p = meta["params"]
-    if p.get("k_epsilon") not in (True, "on"):
-        raise SystemExit(f"{run}: not a k_epsilon=on run")
+    from tisph.cases.base import upgrade_params
+
+    p = upgrade_params(meta["params"])
+    if p["closure"] != "k_epsilon":
+        raise SystemExit(f"{run}: not a closure=k_epsilon run")
     summary = json.loads((run / "summary.json").read_text())
     t0, t1 = summary["metrics"]["averaging_window"]
     h = BackwardFacingStep(p).h_step
@@ -135,7 +137,7 @@ def markdown(rows: list[dict], stamp: str) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("runs", type=Path, nargs="+", help="finished bfs k_epsilon=on run folders")
+    ap.add_argument("runs", type=Path, nargs="+", help="finished bfs closure=k_epsilon run folders")
     a = ap.parse_args(argv)
     rows = [budget(r) for r in a.runs]
     stamp = time.strftime("%Y-%m-%d %H:%M")

@@ -34,10 +34,11 @@ RESULTS = ROOT / "benchmarks" / "results"
 
 
 def steadiness_of(run: Path) -> dict:
+    from tisph.cases.base import upgrade_params
     from tisph.cases.bfs.laminar import LaminarBackwardFacingStep, steadiness
 
     meta = json.loads((run / "scene.json").read_text())
-    scene = LaminarBackwardFacingStep(meta["params"])
+    scene = LaminarBackwardFacingStep(upgrade_params(meta["params"]))
     with h5py.File(run / "mean_field.h5", "r") as f:
         names = sorted(k for k in f.keys() if k.startswith("batch_") and k.endswith("_u"))
         t0s = f["batch_t0"][()]

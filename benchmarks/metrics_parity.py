@@ -23,8 +23,8 @@ from pathlib import Path
 #: enough that each effect of the scene has acted on thousands of particle-steps
 RUNS = [
     ("bfs", ["bfs", "--t-end", "2"]),
-    ("bfs-ml", ["bfs", "--t-end", "1", "--set", "sps=off", "--set", "mixing_length=on"]),
-    ("bfs-ke", ["bfs", "--t-end", "1", "--set", "sps=off", "--set", "k_epsilon=on"]),
+    ("bfs-ml", ["bfs", "--t-end", "1", "--set", "closure=mixing_length"]),
+    ("bfs-ke", ["bfs", "--t-end", "1", "--set", "closure=k_epsilon"]),
     ("bfs-laminar", ["bfs-laminar", "--t-end", "3"]),
     ("cavity", ["cavity", "--t-end", "2"]),
     ("taylor-green", ["taylor-green", "--t-end", "0.5"]),

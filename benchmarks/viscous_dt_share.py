@@ -48,11 +48,10 @@ def limits(p: dict, dx: float, nu: float, nu_t: float) -> tuple[float, float]:
 
 def closure_of(p: dict) -> str:
     """The Table 1 closure of a run's parameters (``benchmarks/bfs_table1.py``'s names)."""
-    if p["sps"]:
-        return "sps"
-    if p["mixing_length"]:
-        return "ml"
-    return "ke" if p.get("k_epsilon") else "none"
+    from tisph.cases.base import upgrade_params
+
+    c = upgrade_params(p)["closure"]
+    return {"sps": "sps", "mixing_length": "ml", "k_epsilon": "ke"}.get(c, "none")
 
 
 def row(run: Path) -> dict | None:

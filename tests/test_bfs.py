@@ -104,9 +104,9 @@ def test_buffers_conserve_particles_and_mass_flux():
     active = k != SPARE
     xa = np.round(st["x"][active] / (0.01 * m.dx)).astype(np.int64)
     assert len(np.unique(xa, axis=0)) == active.sum()  # no two particles on one spot
-    ob = sc.open_boundary
+    ob = sim.scene_state.open_boundary
     assert ob.total_in > 300 and ob.total_out > 300
-    flux = np.asarray(sc.flux_history)
+    flux = np.asarray(sim.scene_state.flux_history)
     sel = flux[:, 0] >= 12.0
     m_in = flux[sel][-1, 1] - flux[sel][0, 1]
     m_out = flux[sel][-1, 2] - flux[sel][0, 2]

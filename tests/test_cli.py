@@ -32,7 +32,7 @@ def test_help_and_list():
 def test_scene_help_lists_parameters():
     r = tisph("bfs", "--help")
     assert r.returncode == 0
-    for name in ("re", "expansion_ratio", "sps", "wall_function", "inlet_profile"):
+    for name in ("re", "expansion_ratio", "closure", "wall_function", "inlet_profile"):
         assert f"  {name} " in r.stdout
 
 
@@ -50,8 +50,10 @@ def explain(*args):
 
 
 def test_explain_shows_only_enabled_effects():
-    """A scene without sps has no eddy-viscosity field and no SPS pass; the BFS has both,
-    and loses both with --set sps=off (introspection of the resolved pipeline)."""
+    """A scene without a closure has no eddy-viscosity field and no SPS pass; the BFS has
+    both, and loses both with --set closure=none (introspection of the resolved pipeline);
+    Taylor–Green gains both with --set closure=sps: the closure is a model choice of any
+    scene with a viscosity."""
     tg = explain("taylor-green", "--resolution", "16")
     fields = {f["name"] for f in tg["fields"]}
     passes = [p["pass"] for p in tg["pipeline"]]
@@ -65,13 +67,16 @@ def test_explain_shows_only_enabled_effects():
     assert sps_in_pipeline(bfs["pipeline"])
     force = next(p for p in bfs["pipeline"] if p["pass"] == "force_pass")
     assert "wall_function" in force["terms"]
-    off = explain("bfs", "--resolution", "12", "--set", "sps=off", "--set",
+    off = explain("bfs", "--resolution", "12", "--set", "closure=none", "--set",
                   "wall_function=off")
     fields = {f["name"] for f in off["fields"]}
     passes = [p["pass"] for p in off["pipeline"]]
     assert "eddy_viscosity" not in fields and not sps_in_pipeline(off["pipeline"])
     assert "wall_shear_stress" not in fields
-    assert off["parameters"]["sps"]["value"] is False
+    assert off["parameters"]["closure"]["value"] == "none"
+    on = explain("taylor-green", "--resolution", "16", "--set", "closure=sps")
+    assert "eddy_viscosity" in {f["name"] for f in on["fields"]}
+    assert sps_in_pipeline(on["pipeline"])
 
 
 def test_explain_shows_the_list_criterion_and_the_uniform_mass():
@@ -114,11 +119,13 @@ BAD = [
     (["bfs", "--t-end", "1", "--set", "averaging_start=2"], "averaging_start"),
     (["bfs", "--particles", "lots"], "--particles"),
     (["poiseuille", "--set", "wall=sticky"], "choose one of"),
-    (["bfs", "--set", "k_epsilon=on"], "sps and k_epsilon are eddy-viscosity closures"),
-    (["bfs", "--set", "sps=off", "--set", "k_epsilon=on", "--set", "wall_function=off"],
+    (["bfs", "--set", "k_epsilon=on"], "k_epsilon is a closure now: --set closure=k_epsilon"),
+    (["bfs", "--set", "closure=k_epsilon", "--set", "wall_function=off"],
      "set wall_function=on"),
-    (["bfs", "--set", "sps=off", "--set", "k_epsilon=on", "--set", "inflow_turbulence=0"],
+    (["bfs", "--set", "closure=k_epsilon", "--set", "inflow_turbulence=0"],
      "inflow_turbulence"),
+    (["taylor-green", "--set", "closure=mixing_length"], "has none: use closure=sps"),
+    (["cavity", "--set", "closure=sps", "--set", "viscosity=none"], "set viscosity=morris"),
     (["poiseuille", "--set", "density_diffusion=maybe"], "on or off"),
     (["poiseuille", "--arch", "abacus"], "invalid choice"),
     (["poiseuille", "--precision", "f16"], "invalid choice"),

@@ -63,8 +63,8 @@ def test_onoff_and_choice_words():
 def test_assignments_and_unknown_names():
     assert parse_assignments(["re=5", "wall-function=off"]) == {"re": "5",
                                                                  "wall_function": "off"}
-    with pytest.raises(UserError, match="did you mean sps"):
-        resolve(BackwardFacingStep.all_parameters(), {"spss": "on"}, "bfs")
+    with pytest.raises(UserError, match="did you mean closure"):
+        resolve(BackwardFacingStep.all_parameters(), {"closur": "sps"}, "bfs")
     with pytest.raises(UserError, match="expected name=value"):
         parse_assignments(["re"])
 

@@ -77,3 +77,45 @@ def test_step_wall_distance_is_the_nearest_wall_segment():
     assert np.max(np.abs(out.to_numpy() - want)) < 1e-5
     half = np.where(p[:, 0] < 0, 0.5 * (1 - hs), 0.5)  # the local channel's half-height
     assert np.allclose(thick.to_numpy(), half)
+
+
+def test_box_walls_give_the_step_distance_and_a_duct_distance_in_3d():
+    """The closures' generic wall distance (``engine/physics/wall_distance.py``), from a
+    scene's solid boxes, against brute force: for the step's three solid boxes (``bfs``
+    ``solids()``) the least distance to the four wall segments, as the step's own walls
+    above; in 3D, inside a square duct of unit side along x (solids y < 0, y > 1, z < 0,
+    z > 1), d = min(y, 1 − y, z, 1 − z). Agreement to 1e-5 (f32 coordinates of order 1)."""
+    from tisph.cases.bfs.scene import BackwardFacingStep
+    from tisph.engine.physics.wall_distance import BoxWalls
+
+    scene = BackwardFacingStep({})
+    hs = scene.h_step
+    rng = np.random.default_rng(7)
+    p = np.column_stack([rng.uniform(-2, 4, 6000), rng.uniform(0, 1, 6000)])
+    p = p[(p[:, 0] >= 0) | (p[:, 1] >= hs)][:2000]
+    big = 10.0
+    segs = [((-big, 1.0), (big, 1.0)), ((-big, hs), (0.0, hs)), ((0.0, 0.0), (0.0, hs)),
+            ((0.0, 0.0), (big, 0.0))]
+    want2 = np.min([_segment_distance(p, np.array(a), np.array(b)) for a, b in segs], axis=0)
+    q = rng.uniform(0, 1, (2000, 3))
+    want3 = np.min([q[:, 1], 1 - q[:, 1], q[:, 2], 1 - q[:, 2]], axis=0)
+    big = 1e6
+    duct = BoxWalls([([-big, -big, -big], [big, 0.0, big]), ([-big, 1.0, -big], [big, big, big]),
+                     ([-big, -big, -big], [big, big, 0.0]), ([-big, -big, 1.0], [big, big, big])],
+                    0.5)
+    for walls, pts_np, want in ((BoxWalls(scene.solids(), 0.5), p, want2), (duct, q, want3)):
+        assert np.max(np.abs(_distances(walls, pts_np) - want)) < 1e-5
+
+
+def _distances(walls, p: np.ndarray) -> np.ndarray:
+    pts = ti.Vector.field(p.shape[1], ti.f32, len(p))
+    out = ti.field(ti.f32, len(p))
+    pts.from_numpy(p.astype(np.float32))
+
+    @ti.kernel
+    def evaluate():
+        for i in pts:
+            out[i] = walls.wall_distance(pts[i])
+
+    evaluate()
+    return out.to_numpy()

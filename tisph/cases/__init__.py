@@ -143,8 +143,10 @@ def get_scene(name: str):
 def scene_from_metadata(meta: dict):
     """The scene a run folder's ``scene.json`` describes, rebuilt with its parameters (from
     its file when it was loaded from one)."""
+    from tisph.cases.base import upgrade_params
+
     cls = load_scene_file(meta["source"]) if meta.get("source") else get_scene(meta["scene"])
-    return cls(meta["params"])
+    return cls(upgrade_params(meta["params"]))
 
 
 def _oneline(exc: BaseException) -> str:

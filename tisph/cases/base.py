@@ -14,6 +14,12 @@ from tisph.engine.model import INTEGRATORS, Domain, ModelSpec
 from tisph.engine.physics.continuity import ContinuityEquation
 from tisph.engine.physics.density_diffusion import DensityDiffusion
 from tisph.engine.physics.eos import TaitEOS
+from tisph.engine.physics.k_epsilon import (
+    KEpsilonViscosity,
+    hydraulic_diameter,
+    inflow_length,
+    inflow_turbulence,
+)
 from tisph.engine.physics.momentum import (
     BodyForce,
     ClearyViscosity,
@@ -21,8 +27,29 @@ from tisph.engine.physics.momentum import (
     PressureGradient,
 )
 from tisph.engine.physics.shifting import ParticleShifting
+from tisph.engine.physics.turbulence import MixingLengthViscosity, SmagorinskyViscosity
 from tisph.engine.physics.verlet import check_viscous_dt
+from tisph.engine.physics.wall_distance import BoxWalls
+from tisph.engine.physics.wall_function import WallFunction
 from tisph.engine.physics.walls import GeneralisedWall, RepulsiveWall, WallTreatment
+
+#: parameters that became values of ``closure``: the one-line answer to the old form
+RENAMED = {name: f"--set closure={name}" for name in ("sps", "mixing_length", "k_epsilon")}
+RENAMED["sps"] = "--set closure=sps (closure=none for no eddy viscosity)"
+
+
+
+def upgrade_params(params: dict) -> dict:
+    """Saved parameters (a run folder's ``scene.json``, a checkpoint) in today's names: the
+    closure switches ``sps``, ``mixing_length`` and ``k_epsilon`` of older runs become the
+    ``closure`` they chose (none when all were off)."""
+    p = dict(params)
+    flags = {k: p.pop(k) for k in RENAMED if k in p}
+    if flags and "closure" not in p:
+        on = [k for k, v in flags.items() if v in (True, 1, "on", "true", "True")]
+        p["closure"] = on[0] if on else "none"
+    return p
+
 
 ENGINE_PARAMS: dict[str, Param] = {
     "kernel": Param("wendland", "smoothing kernel", "choice", ("wendland", "cubic")),
@@ -31,8 +58,9 @@ ENGINE_PARAMS: dict[str, Param] = {
                        "at least 5, Mach 0.2, whose density variation ~ Ma^2 fits the "
                        "instability watch's 5 % band)", min=5.0, max=1000.0),
     "gamma": Param(7.0, "Tait exponent (paper eq. 4)", min=1.0, max=10.0),
-    "viscosity": Param("cleary", "viscous term: Cleary 1998 (paper eq. 3), Morris 1997, none",
-                       "choice", ("cleary", "morris", "none")),
+    "viscosity": Param("morris", "viscous term: Morris 1997 (within 3 % of the continuum "
+                       "viscosity on a lattice, the validation scenes' form), Cleary 1998 "
+                       "(paper eq. 3), none", "choice", ("morris", "cleary", "none")),
     "xi": Param(0.0, "Cleary's factor xi; 0 = d + 2 (4 in 2D, 5 in 3D)", min=0.0, max=50.0),
     "eta2": Param(0.01, "eta^2 / h^2 in eq. 3", min=1e-6, max=1.0),
     "density_diffusion": Param(True, "delta-SPH density diffusion", "onoff"),
@@ -73,6 +101,17 @@ ENGINE_PARAMS: dict[str, Param] = {
                             "cells' displacements against each other exceed the skin) or "
                             "absolute (2 max displacement > skin)", "choice",
                             ("relative", "absolute")),
+    "closure": Param("none", "turbulence closure (an eddy viscosity added to the viscous "
+                     "term): none, Smagorinsky sub-particle scale (paper eq. 6-7), Prandtl "
+                     "mixing length with Escudier's limit, or standard k-epsilon (the last two "
+                     "need walls)", "choice", ("none", "sps", "mixing_length", "k_epsilon")),
+    "cs": Param(0.2, "closure=sps: Smagorinsky constant C_S (paper eq. 7)", min=0.0, max=1.0),
+    "filter_width": Param(1.0, "closure=sps: filter width Delta in smoothing lengths",
+                          min=0.1, max=10.0),
+    "turbulence_intensity": Param(0.05, "closure=k_epsilon: turbulence intensity of the "
+                                  "initial k, fraction of the reference velocity (with "
+                                  "0.07 D_h for epsilon)", min=0.0, max=0.5,
+                                  min_exclusive=True),
     "density_band": Param(0.05, "instability watch: largest |rho/rho0 - 1| allowed",
                           min=0.0, max=1.0, min_exclusive=True),
     "watch_every": Param(50, "instability watch interval in steps", "int", min=1),
@@ -142,6 +181,10 @@ class Scene(abc.ABC):
     dim = 2
 
     def __init__(self, given: dict | None = None):
+        for name in given or {}:
+            if name in RENAMED:
+                raise UserError(f"scene {self.name}: {name} is a closure now: "
+                                f"{RENAMED[name]}", param="params")
         self.params = resolve(self.all_parameters(), given or {}, self.name)
         self._validate_all()
 
@@ -167,6 +210,13 @@ class Scene(abc.ABC):
         p = self.params
         if p["integrator"] == "verlet":
             check_viscous_dt(p["dt_viscous"], p["dt_limiter"], f"{self.name}: ")
+        if p["closure"] != "none" and p["viscosity"] == "none":
+            raise UserError(f"closure={p['closure']} adds an eddy viscosity to the viscous "
+                            "term: set viscosity=morris or cleary", param="params")
+        if p["closure"] in ("mixing_length", "k_epsilon") and not self.solids():
+            raise UserError(f"closure={p['closure']} takes its length from the distance to "
+                            f"the walls, and scene {self.name} has none: use closure=sps or "
+                            "none", param="params")
 
     # --- the declared interface (see the class docstring); defaults a scene may override
     t_end_default = 1.0
@@ -358,6 +408,45 @@ class Scene(abc.ABC):
                                         along_walls=p["shifting_walls"] == "along"))
         return eff
 
+    # ---- the turbulence closure (``closure``), for any scene with walls and a viscosity
+    def closure(self, h: float, nu: float, wall_values: bool):
+        """The eddy-viscosity effect ``closure`` names, or None: Smagorinsky with Δ =
+        :meth:`filter_delta`; the mixing length and k–ε with :meth:`wall_geometry`'s wall
+        distance; k–ε starting from :meth:`turbulence_reference`, with log-law wall values
+        where the scene's walls carry the wall function (``wall_values``)."""
+        c = self.params["closure"]
+        if c == "none":
+            return None
+        if c == "sps":
+            return SmagorinskyViscosity(self.params["cs"], self.filter_delta(h))
+        if c == "mixing_length":
+            return MixingLengthViscosity(self.wall_geometry())
+        k0, eps0 = self.turbulence_reference()
+        return KEpsilonViscosity(self.wall_geometry(), k0, eps0, nu, wall_values=wall_values)
+
+    def filter_delta(self, h: float) -> float:
+        """The SPS filter width Δ (paper eq. 7): ``filter_width`` smoothing lengths (the
+        paper's Δ = h)."""
+        return self.params["filter_width"] * h
+
+    def wall_geometry(self):
+        """The wall distance d(x) and layer thickness δ(x) of the mixing length and k–ε: the
+        nearest of :meth:`solids`' boxes, δ half the reference length (a channel's
+        half-height, a cavity's half-side). A scene with other walls overrides it."""
+        return BoxWalls(self.solids(), 0.5 * self.reference_length)
+
+    def hydraulic_diameter(self) -> float:
+        """D_h of the scene's stream (``k_epsilon.hydraulic_diameter``): a 2D channel of
+        height L = ``reference_length`` (2L), a 3D square duct of side L (L)."""
+        L = self.reference_length
+        return hydraulic_diameter(L, None) if self.dim == 2 else hydraulic_diameter(L * L, 4 * L)
+
+    def turbulence_reference(self) -> tuple[float, float]:
+        """k and ε of the initial state of k–ε: intensity ``turbulence_intensity`` of the
+        reference velocity, length 0.07 D_h (``k_epsilon.inflow_turbulence``)."""
+        return inflow_turbulence(self.params["turbulence_intensity"], self.reference_velocity,
+                                 inflow_length(self.hydraulic_diameter()))
+
     def dt_params(self) -> dict:
         p = self.params
         return {"cfl": p["cfl"], "force": p["dt_force"], "viscous": p["dt_viscous"],
@@ -371,12 +460,20 @@ class Scene(abc.ABC):
         beyond its wall layers), the ``particles`` (from
         :func:`~tisph.services.geometry.arrays.particle_arrays` or a ``Layout``), the
         equation of state, the fluid's ``effects`` (:meth:`fluid_effects`), the wall
-        treatment (:meth:`make_wall`) and a turbulence closure, with the engine parameters
+        treatment (:meth:`make_wall`) and a turbulence closure (by default the one the
+        ``closure`` parameter names, :meth:`closure`), with the engine parameters
         (kernel, time-step rule, neighbour list, integrator) filled in from ``params``. A
         closed domain with particle shifting needs ``VolumeConstraint`` among the effects
         (``cavity``): without a free surface or open boundary nothing else holds the mean
         density."""
         p = self.params
+        if turbulence is None and p["closure"] != "none":
+            viscous = [e for e in effects if isinstance(e, (ClearyViscosity, MorrisViscosity))]
+            if not viscous:
+                raise UserError(f"closure={p['closure']}: scene {self.name} has no viscous "
+                                "term to add the eddy viscosity to", param="params")
+            turbulence = self.closure(h, viscous[0].nu,
+                                      any(isinstance(e, WallFunction) for e in effects))
         return ModelSpec(dim=self.dim, dx=dx, h=h, domain=domain, particles=particles,
                          eos=eos, effects=effects, kernel=p["kernel"], wall=wall,
                          turbulence=turbulence, dt=self.dt_params(), reorder=p["reorder"],

@@ -74,6 +74,8 @@ class DamBreak(Scene):
         "front_band": Param(2.0, "particles closer than this many spacings to the floor "
                             "count for the surge front", min=0.5, max=10.0),
     }
+    # Cleary's term (paper eq. 3), the form the surge-front validation was measured with
+    defaults_override = {"viscosity": "cleary"}
     metrics_doc = {
         "surge_front_error": "max relative error of z/a vs Martin & Moyce 1952 at their "
                              "tabulated times up to t_end",

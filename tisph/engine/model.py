@@ -75,6 +75,9 @@ class ModelSpec:
     # m_j as a compile-time constant when every particle carries the same mass (False:
     # always read the mass field; the sweeps then gather one field more a neighbour)
     uniform_mass: bool = True
+    # what the scene's build computed that its own callbacks and metrics read back (the
+    # step's geometry, say): carried with the model the run owns, never read by the engine
+    scene_data: dict = field(default_factory=dict)
 
 
 class Model:

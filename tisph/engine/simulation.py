@@ -142,6 +142,9 @@ class Simulation:
         #: run owns its histories, so a scene object holds no per-run state and the same
         #: scene can be run twice
         self.records: dict[str, list] = {}
+        #: a scene's own per-run objects (accumulators, the effects its metrics read), set
+        #: by its ``callbacks`` and read by its ``finish``: on the run, not on the scene
+        self.scene_state = None
         # start-up against the steady state, per run() call (a resumed run has its own):
         # ``startup_origin`` (a perf_counter time, by default the start of run()) to the end
         # of the first step (imports, set-up, the JIT compile of every kernel the step uses),

@@ -49,9 +49,9 @@ def step_time_step(params: dict, dx: float, u: float, nu: float,
     p = params
     dt_cfl = acoustic_dt(p, dx, u)
     nu_t = 0.0
-    if p["sps"]:
+    if p["closure"] == "sps":
         nu_t = (p["cs"] * filter_delta) ** 2 * 0.9 * u / dx
-    elif p["mixing_length"] or p["k_epsilon"]:
+    elif p["closure"] in ("mixing_length", "k_epsilon"):
         nu_t = (ESCUDIER_LAMBDA * 0.5) ** 2 * 5.0 * u
     dt_visc = viscous_dt(p["dt_viscous"], p["h_ratio"] * dx, nu + nu_t,
                          viscous_stiffness(p, dx))

@@ -79,7 +79,6 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
                                "fluid next to the inlet, time-filtered (zero-gradient "
                                "pressure; the channel's viscous pressure drop needs it)",
                                "choice", ("reference", "fluid_mean")),
-        "sps": Param(False, "Smagorinsky sub-particle-scale viscosity (eq. 6-7)", "onoff"),
         "wall_function": Param(False, "log-law wall functions (eq. 8-9)", "onoff"),
     }
     # the turbulent scene's background pressure (0.01 rho0 c_s^2): without it, at Re_D = 100
@@ -141,24 +140,24 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         from tisph.engine.simulation import Callback, TimeInterval
 
         cbs = super().callbacks(sim, out_dir)
-        g = self.geo
+        st = sim.scene_state
+        g = st.geometry
         arr = sim.model.spec.particles
         x, kind = np.asarray(arr["x"]), np.asarray(arr["kind"])
         wall = (kind == WALL) & (x[:, 0] < g["x_out"])
         walls = {"lower_wall_shear": wall & (x[:, 1] < 0.0) & (x[:, 0] > 0.0),
                  "upper_wall_shear": wall & (x[:, 1] > 1.0) & (x[:, 0] >= g["x_in"])}
-        self.wall_shear = {}
         for name, sel in walls.items():
             centres = np.unique(np.round(x[sel, 0] / g["dx"], 6)) * g["dx"]
             acc = WallShearAccumulator(sim.model, sel, centres, g["dx"],
                                        self.params["batch_span"], name=name)
-            self.wall_shear[name] = acc
+            st.wall_shear[name] = acc
             cbs.append(Callback(acc, TimeInterval(self.params["sample_interval"]), name=name))
         return cbs
 
-    def mean_field_extra(self) -> dict:
+    def mean_field_extra(self, sim) -> dict:
         out = {}
-        for acc in self.wall_shear.values():
+        for acc in sim.scene_state.wall_shear.values():
             out.update(acc.arrays())
         return out
 
@@ -198,12 +197,13 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         out = super().finish(sim, run_dir, watch)
         out["reference_reattachment"] = self.reference_reattachment()
         out["reattachment_error"] = self.relative_error(out.get("reattachment_length"))
-        mf = self.mean_field
+        st = sim.scene_state
+        mf = st.mean_field
         batches = [dict(b, t0=b["t0"]) for b in mf.batch_means(0.0)]
         out.update(steadiness(mf.xs, mf.ys, self.h_step, mf.row_t, mf.rows, batches))
         t_steady = out.get("steadiness_window", [None])[0]
         records = {name: (acc.centres, acc.batch_means(0.0))
-                   for name, acc in self.wall_shear.items()}
+                   for name, acc in st.wall_shear.items()}
         out.update(self._wall_shear_metrics(records, out["averaging_start"], t_steady))
         return out
 

@@ -26,7 +26,7 @@ resolution at fixed Δ (+17 % from 13k to 43k at Δ = 0.35 h), and with the neig
 (h = 1.6 dx: +33 % at 13k).
 
 Effects: continuity (eq. 2), Tait EOS (eq. 4–5, c_s = 10 U), momentum with Cleary's
-viscosity (eq. 3), the Smagorinsky SPS eddy viscosity (eq. 6–7, ``sps``) and the log-law
+viscosity (eq. 3), the Smagorinsky SPS eddy viscosity (eq. 6–7, ``closure=sps``) and the log-law
 wall functions (eq. 8–9, ``wall_function``), δ-SPH, walls
 (generalised by default, ``wall=repulsive`` for the paper's Lennard-Jones boundary force).
 
@@ -37,6 +37,7 @@ means), ``instantaneous_reattachment`` (range of the time series), ``separation_
 """
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,18 +48,27 @@ from tisph.cases.bfs.cost import run_estimate, step_time_step
 from tisph.cases.bfs.lattice import buffer_length, step_lattice
 from tisph.cases.bfs.walls import StepWalls
 from tisph.engine.fields.state import FLUID, INLET, OUTLET, SPARE, WALL
-from tisph.engine.physics.k_epsilon import (
-    KEpsilonViscosity,
-    hydraulic_diameter,
-    inflow_length,
-    inflow_turbulence,
-)
-from tisph.engine.physics.open_boundary import OpenBoundary
-from tisph.engine.physics.turbulence import MixingLengthViscosity, SmagorinskyViscosity
+from tisph.engine.physics.k_epsilon import hydraulic_diameter, inflow_length, inflow_turbulence
+from tisph.engine.physics.open_boundary import OpenBoundary, ParabolicDamping, PowerLawDamping
 from tisph.engine.physics.wall_function import WallFunction
 from tisph.engine.simulation import Callback, TimeInterval
 
 PRESETS = {"40k": 40062, "160k": 160122, "360k": 360482}
+
+
+@dataclass
+class StepRunState:
+    """What one run of the step keeps (``Simulation.scene_state``): its geometry, its open
+    boundary (the mass fluxes), the accumulators its callbacks fill and its ``finish``
+    reads, and the record of fluxes. On the run, so that one scene object can be run twice."""
+
+    geometry: dict
+    open_boundary: OpenBoundary
+    mean_field: object
+    density_stats: object
+    flux_history: list = field(default_factory=list)
+    #: the laminar step's wall-shear accumulators, by wall
+    wall_shear: dict = field(default_factory=dict)
 
 
 class BackwardFacingStep(Scene):
@@ -72,7 +82,8 @@ class BackwardFacingStep(Scene):
         t_end = 4.0 if quick else 30.0
         return AccuracyLadder(
             "reattachment_error", (9, 12, 15, 18) if quick else (12, 18, 24, 30), t_end,
-            ({"sps": False, "wall_function": False}, {"sps": False}, {"wall_function": False},
+            ({"closure": "none", "wall_function": False}, {"closure": "none"},
+             {"wall_function": False},
              {"wall": "repulsive"}, {"cs": 0.12}),
             {"averaging_start": t_end / 2})
     #: the end time of the run, known once check_t_end has seen it (validate reads it)
@@ -98,17 +109,6 @@ class BackwardFacingStep(Scene):
                                        "in H1 (at least 4 dx; 0 = 4 dx)", min=0.0, max=10.0),
         "ramp_time": Param(0.0, "inlet velocity ramp-up time (0: start at full speed from "
                            "the mass-consistent initial field)", min=0.0),
-        "sps": Param(True, "Smagorinsky sub-particle-scale viscosity (eq. 6-7)", "onoff"),
-        "mixing_length": Param(False, "Prandtl mixing-length eddy viscosity with Escudier's "
-                               "limit, l = min(0.41 d, 0.09 delta) (a RANS closure; instead "
-                               "of sps)", "onoff"),
-        "k_epsilon": Param(False, "standard k-epsilon eddy viscosity (Launder & Spalding "
-                           "1974) with log-law wall values; its inflow k and epsilon from "
-                           "inflow_turbulence and 0.07 x 2 H1 (a RANS closure; instead of "
-                           "sps, needs wall_function)", "onoff"),
-        "cs": Param(0.2, "Smagorinsky constant C_S", min=0.0, max=1.0),
-        "filter_width": Param(1.0, "filter width Delta in units of the smoothing length",
-                              min=0.1, max=10.0),
         "filter_length": Param(0.0, "fixed filter width Delta in step heights, the same at "
                                "every resolution (explicit-filter LES; 0 = filter_width x "
                                "smoothing length)", min=0.0, max=1.0),
@@ -144,7 +144,10 @@ class BackwardFacingStep(Scene):
     # a background pressure of rho0 c_s^2/100 (twice the jet's dynamic pressure) keeps the
     # pressure positive in vortex cores: without it, voids opened in the shear layer (seen at
     # t ~ 8 at the default resolution)
-    defaults_override = {"density_band": 0.05, "background_pressure": 0.01}
+    # the paper's scheme: Cleary's viscous term (eq. 3) and the Smagorinsky SPS closure
+    # (eq. 6-7) with Delta = h
+    defaults_override = {"density_band": 0.05, "background_pressure": 0.01, "closure": "sps",
+                         "viscosity": "cleary"}
     metrics_doc = {
         "reattachment_length": "mean reattachment length x_R/h (mean u = 0 on the lower wall)",
         "reattachment_interval": "95 % confidence half-width from batch means (x/h)",
@@ -188,16 +191,12 @@ class BackwardFacingStep(Scene):
 
     def validate(self) -> None:
         hs = self.h_step
-        closures = [c for c in ("sps", "mixing_length", "k_epsilon") if self.params[c]]
-        if len(closures) > 1:
-            raise UserError(f"{' and '.join(closures)} are eddy-viscosity closures; choose "
-                            f"one (--set {closures[0]}=off to use {closures[1]})")
-        if self.params["k_epsilon"] and not self.params["wall_function"]:
-            raise UserError("k_epsilon takes its wall values from the log-law wall "
-                            "functions: set wall_function=on", param="wall_function")
-        if self.params["k_epsilon"] and not self.params["inflow_turbulence"] > 0:
-            raise UserError("k_epsilon takes its inflow k from inflow_turbulence: set it "
-                            "above 0", param="inflow_turbulence")
+        if self.params["closure"] == "k_epsilon" and not self.params["wall_function"]:
+            raise UserError("closure=k_epsilon takes its wall values from the log-law wall "
+                            "functions: set wall_function=on", param="params")
+        if self.params["closure"] == "k_epsilon" and not self.params["inflow_turbulence"] > 0:
+            raise UserError("closure=k_epsilon takes its inflow k from inflow_turbulence: set "
+                            "it above 0", param="params")
         if hs * self.params["resolution"] < 2:
             raise UserError(f"resolution {self.params['resolution']} leaves fewer than 2 "
                             f"particles across the step (h = {hs:.3g}); raise it",
@@ -261,6 +260,17 @@ class BackwardFacingStep(Scene):
             return 4.0 * eta * (1.0 - eta)
         return np.ones_like(y)
 
+    def turbulence_damping(self):
+        """How the inflow turbulence falls to zero at the inlet walls: linearly in the wall
+        distance, written in the target velocity of the inlet profile (none for a uniform
+        one, which has no wall layer)."""
+        prof = self.params["inlet_profile"]
+        if prof == "power":
+            return PowerLawDamping(self.params["power_law"], self.reference_velocity)
+        if prof == "parabolic":
+            return ParabolicDamping(self.reference_velocity)
+        return None
+
     def kinematic_viscosity(self) -> float:
         """ν = U H2/Re (U the inlet centre-line velocity, H2 = 1)."""
         return self.reference_velocity / self.params["re"]
@@ -273,7 +283,6 @@ class BackwardFacingStep(Scene):
     def build(self):
         p = self.params
         x, kind, geo = self.geometry()
-        self.geo = geo
         dx, h = geo["dx"], geo["h"]
         nf = int(np.sum(kind != WALL))
         nspare = max(int(p["spare_fraction"] * nf), 12 * round(1.0 / dx))
@@ -299,25 +308,23 @@ class BackwardFacingStep(Scene):
         if p["wall_function"]:  # the wall function's fields
             parts.update(wall_normal=normal, wall_depth=depth)
         nu = self.kinematic_viscosity()
-        self.nu = nu
         wall = self.make_wall(dx, self.reference_velocity)
-        turb = self.eddy_viscosity(h)
         extra = []
         if p["wall_function"]:
             extra.append(WallFunction(nu, eos.rho0, geo["layers"], p["wall_function_mode"],
                                       p["wall_function_iterations"]))
-        self.open_boundary = OpenBoundary(geo["x_in"], geo["x_out"], geo["buffer"], eos.rho0,
-                                          ramp_time=p["ramp_time"],
-                                          min_outflow_speed=p["min_outflow_speed"],
-                                          park=park, outlet_density=p["outlet_density"],
-                                          sponge_length=p["sponge_length"] * self.h_step,
-                                          sponge_rate=p["sponge_rate"],
-                                          inflow_turbulence=p["inflow_turbulence"],
-                                          turbulence_scales=self.turbulence_scales(dx),
-                                          u_ref=self.reference_velocity, seed=p["seed"],
-                                          wall_damping=p["power_law"],
-                                          inlet_density=p["inlet_density"])
-        extra.append(self.open_boundary)
+        open_boundary = OpenBoundary(geo["x_in"], geo["x_out"], geo["buffer"], eos.rho0,
+                                     ramp_time=p["ramp_time"],
+                                     min_outflow_speed=p["min_outflow_speed"],
+                                     park=park, outlet_density=p["outlet_density"],
+                                     sponge_length=p["sponge_length"] * self.h_step,
+                                     sponge_rate=p["sponge_rate"],
+                                     inflow_turbulence=p["inflow_turbulence"],
+                                     turbulence_scales=self.turbulence_scales(dx),
+                                     u_ref=self.reference_velocity, seed=p["seed"],
+                                     turbulence_damping=self.turbulence_damping(),
+                                     inlet_density=p["inlet_density"])
+        extra.append(open_boundary)
         if p["volume_relaxation"] > 0:
             from tisph.engine.physics.volume import VolumeConstraint
 
@@ -326,8 +333,10 @@ class BackwardFacingStep(Scene):
                                      viscous_walls=not p["wall_function"])
         lo = [geo["xa"] - geo["layers"] * dx - 2 * h, -geo["layers"] * dx - 2 * h]
         hi = [geo["xb"] + geo["layers"] * dx + 2 * h, 1.0 + geo["layers"] * dx + 2 * h]
-        return self.spec(dx, h, as_domain(lo, hi, [False, False]), parts, eos, effects,
-                         wall=wall, turbulence=turb)
+        spec = self.spec(dx, h, as_domain(lo, hi, [False, False]), parts, eos, effects,
+                         wall=wall)
+        spec.scene_data["geometry"] = geo
+        return spec
 
     def turbulence_scales(self, dx: float) -> tuple:
         """Wavelengths of the inflow modes: from ``turbulence_min_length`` × H1 to
@@ -354,22 +363,15 @@ class BackwardFacingStep(Scene):
         lb = buffer_length(dx, self.params["h_ratio"] * dx)
         return ([x_in - lb - dx, 0.0], [x_out + lb + dx, 1.0])
 
-    def eddy_viscosity(self, h: float):
-        """The turbulence closure: Smagorinsky SPS (``sps``), the mixing length
-        (``mixing_length``, walls from ``cases/bfs/walls.py``), k–ε (``k_epsilon``,
-        ``engine/physics/k_epsilon.py``) or none."""
-        p = self.params
-        if p["sps"]:
-            return SmagorinskyViscosity(p["cs"], self.filter_delta(h))
-        if p["mixing_length"]:
-            return MixingLengthViscosity(StepWalls(self.h_step))
-        if p["k_epsilon"]:
-            k_in, eps_in = inflow_turbulence(p["inflow_turbulence"], self.reference_velocity,
-                                             inflow_length(hydraulic_diameter(1.0 - self.h_step,
-                                                                              None)))
-            return KEpsilonViscosity(StepWalls(self.h_step), k_in, eps_in,
-                                     self.kinematic_viscosity())
-        return None
+    def wall_geometry(self) -> StepWalls:
+        """The step's walls for the mixing length and k–ε (``cases/bfs/walls.py``)."""
+        return StepWalls(self.h_step)
+
+    def turbulence_reference(self) -> tuple[float, float]:
+        """k–ε's inflow (and initial) k and ε: ``inflow_turbulence`` of U, length 0.07 D_h of
+        the inlet channel (D_h = 2 H1)."""
+        return inflow_turbulence(self.params["inflow_turbulence"], self.reference_velocity,
+                                 inflow_length(hydraulic_diameter(1.0 - self.h_step, None)))
 
     def filter_delta(self, h: float) -> float:
         """The SPS filter width Δ (paper eq. 7): ``filter_length`` step heights when set, else
@@ -391,8 +393,8 @@ class BackwardFacingStep(Scene):
         return run_estimate(len(self.geometry()[0]), *self.estimated_dt(), t_end)
 
     # ------------------------------------------------------------ outputs
-    def mean_grid(self):
-        g = self.geo
+    def mean_grid(self, g: dict):
+        """The mean field's grid over the fluid between the buffers of geometry ``g``."""
         hs = self.h_step
         dxg = g["dx"] * self.params["grid_spacing"]
         nx = int(round((g["x_out"] - g["x_in"]) / dxg))
@@ -409,23 +411,26 @@ class BackwardFacingStep(Scene):
                          [8 * hs, 0.5 * hs], [4 * hs, 1.5 * hs]])
 
     def callbacks(self, sim, out_dir):
+        """The run's accumulators, in a :class:`StepRunState` on ``sim.scene_state``: the
+        mean field, the density statistics and the mass fluxes through the buffers."""
         from tisph.services.analysis.averaging import MeanFieldAccumulator
-
-        xs, ys, mask = self.mean_grid()
-        self.mean_field = MeanFieldAccumulator(sim.model, xs, ys, mask, self.probe_points(),
-                                               self.params["batch_span"])
-        self.flux_history = []
-        ob = self.open_boundary
-
-        def record_flux(sim):
-            self.flux_history.append((sim.time, ob.total_in, ob.total_out))
-
         from tisph.services.analysis.density import DensityStatistics
 
-        self.density_stats = DensityStatistics(sim.model, sim.model.eos.rho0)
-        return [Callback(self.mean_field, TimeInterval(self.params["sample_interval"]),
+        geo = sim.model.spec.scene_data["geometry"]
+        ob = next(e for e in sim.model.effects if isinstance(e, OpenBoundary))
+        xs, ys, mask = self.mean_grid(geo)
+        st = StepRunState(geo, ob,
+                          MeanFieldAccumulator(sim.model, xs, ys, mask, self.probe_points(),
+                                               self.params["batch_span"]),
+                          DensityStatistics(sim.model, sim.model.eos.rho0))
+        sim.scene_state = st
+
+        def record_flux(sim):
+            st.flux_history.append((sim.time, ob.total_in, ob.total_out))
+
+        return [Callback(st.mean_field, TimeInterval(self.params["sample_interval"]),
                          name="mean_field"),
-                Callback(self.density_stats, TimeInterval(0.5), name="density_statistics"),
+                Callback(st.density_stats, TimeInterval(0.5), name="density_statistics"),
                 Callback(record_flux, TimeInterval(self.params["sample_interval"]),
                          name="mass_flux")]
 
@@ -438,7 +443,7 @@ class BackwardFacingStep(Scene):
             return st
         from tisph.services.analysis.stats import statistically_steady
 
-        mf = self.mean_field
+        mf = sim.scene_state.mean_field
         if len(mf.probe_t) < 20:
             return 0.0
         t = np.asarray(mf.probe_t)
@@ -457,10 +462,11 @@ class BackwardFacingStep(Scene):
         """Reattachment, separation points, profiles, streamlines; files into ``run_dir``."""
         from tisph.cases.bfs.report import analyse_mean_field
 
+        st = sim.scene_state
         t0 = self.averaging_start(sim)
-        out = analyse_mean_field(self, self.mean_field, t0, run_dir, self.flux_history,
-                                 self.mean_field_extra())
-        ob = self.open_boundary
+        out = analyse_mean_field(self, st.mean_field, t0, run_dir, st.flux_history,
+                                 self.mean_field_extra(sim))
+        ob = st.open_boundary
         out["mass_in"] = ob.total_in
         out["mass_out"] = ob.total_out
         out["averaging_start"] = t0
@@ -468,11 +474,11 @@ class BackwardFacingStep(Scene):
             out.update(e.diagnostics())
         if watch is not None:
             out["density_variation"] = watch.max_density_variation
-        out.update(self.density_stats.summary(t0, self.h_step))
+        out.update(st.density_stats.summary(t0, self.h_step))
         out["length_unit"] = "step height h (x/h); x = 0 at the step, y = 0 lower wall"
         return out
 
-    def mean_field_extra(self) -> dict:
+    def mean_field_extra(self, sim) -> dict:
         """Arrays a scene adds to ``mean_field.h5`` for its own re-analysis (none here)."""
         return {}
 

@@ -20,7 +20,9 @@
 - A FLUID particle that drifts back upstream of x_in rejoins the inflow buffer.
 - Optional synthetic inflow turbulence (``inflow_turbulence`` = RMS intensity / U): random
   Fourier modes convected with the flow are added to the buffer's velocity (see
-  ``_setup_modes``); without it the shear layer leaving the step starts laminar.
+  ``_setup_modes``), damped towards the walls by the scene's ``turbulence_damping`` (its
+  inflow profile's: :class:`PowerLawDamping`, :class:`ParabolicDamping`); without it the
+  shear layer leaving the step starts laminar.
 - An optional sponge layer of length ``sponge_length`` ahead of x_out relaxes the fluid's
   density towards ρ0 and its cross-stream velocity towards 0 at a rate growing as
   ``sponge_rate`` (x − x_s)²/L². Without it, each row of particles that turns into outflow
@@ -46,6 +48,57 @@ from tisph.engine.physics.effect import Effect, ParticleUpdate, Pass
 
 
 @ti.data_oriented
+class NoDamping:
+    """Synthetic inflow turbulence of the same intensity at every inflow particle."""
+
+    @ti.func
+    def factor(self, speed):
+        return 1.0
+
+    def describe(self) -> dict:
+        return {"damping": "none"}
+
+
+@ti.data_oriented
+class PowerLawDamping:
+    """For an inflow profile u = U (d/δ)^(1/n) (d the wall distance, δ the half-height), the
+    factor (u/U)^n = d/δ: the fluctuations fall linearly to zero at the walls, as the
+    turbulence of a channel does in its wall layer, and keep the particles next to the walls
+    off them."""
+
+    def __init__(self, exponent: float, u_ref: float):
+        if exponent <= 0 or u_ref <= 0:
+            raise ValueError("power-law damping: the exponent and U must be > 0")
+        self.n = float(exponent)
+        self.u_ref = float(u_ref)
+
+    @ti.func
+    def factor(self, speed):
+        return (speed / self.u_ref) ** self.n
+
+    def describe(self) -> dict:
+        return {"damping": f"(u/U)^{self.n:g}, linear in the wall distance"}
+
+
+@ti.data_oriented
+class ParabolicDamping:
+    """For a parabolic inflow u = U 4η(1 − η), the factor d/δ = 1 − √(1 − u/U) (d the wall
+    distance, δ the half-height): linear in the wall distance, as :class:`PowerLawDamping`."""
+
+    def __init__(self, u_ref: float):
+        if u_ref <= 0:
+            raise ValueError("parabolic damping: U must be > 0")
+        self.u_ref = float(u_ref)
+
+    @ti.func
+    def factor(self, speed):
+        return 1.0 - ti.sqrt(ti.max(1.0 - speed / self.u_ref, 0.0))
+
+    def describe(self) -> dict:
+        return {"damping": "1 - sqrt(1 - u/U), linear in the wall distance"}
+
+
+@ti.data_oriented
 class OpenBoundary(Effect):
     name = "open_boundary"
     doc = "inflow/outflow buffer zones with particle recycling"
@@ -55,7 +108,7 @@ class OpenBoundary(Effect):
                  park=None, outlet_density: str = "extrapolate", sponge_length: float = 0.0,
                  sponge_rate: float = 0.0, inflow_turbulence: float = 0.0,
                  turbulence_scales: tuple = (0.1, 1.0), u_ref: float = 1.0, seed: int = 0,
-                 modes: int = 24, wall_damping: float = 7.0, inlet_density: str = "reference",
+                 modes: int = 24, turbulence_damping=None, inlet_density: str = "reference",
                  inlet_density_time: float = 1.0):
         if not x_out > x_in:
             raise ValueError("the outlet must lie downstream of the inlet")
@@ -86,7 +139,10 @@ class OpenBoundary(Effect):
         self.scales = tuple(float(c) for c in turbulence_scales)
         self.u_ref = float(u_ref)
         self.seed = int(seed)
-        self.wall_damping = float(wall_damping)
+        #: the inflow profile's damping of the synthetic turbulence towards the walls (an
+        #: object with ``ti.func factor(speed)``, ``speed`` = |u_target|): the scene's, since
+        #: it knows its profile (None: undamped)
+        self.damping = turbulence_damping if turbulence_damping is not None else NoDamping()
         self.nmodes = int(modes) if self.intensity > 0 else 1
         self.time = 0.0
         self.total_in = 0
@@ -183,9 +239,10 @@ class OpenBoundary(Effect):
             if k == INLET:
                 v = self.target[i] * ramp
                 if ti.static(self.intensity > 0):
-                    # damped to zero at the walls: (|u_target|/U)^n, linear in the wall
+                    # damped to zero at the walls by the scene's profile (for a 1/n power
+                    # law, (|u_target|/U)^n, linear in the wall distance)
                     # distance for a 1/n power-law profile
-                    damp = (self.target[i].norm() / self.u_ref) ** self.wall_damping
+                    damp = self.damping.factor(self.target[i].norm())
                     v += self.fluctuation(s.x[i], t) * damp
                 s.v[i] = v
                 # buffer particles advance along the axis only: they keep their lattice rows
@@ -310,10 +367,6 @@ class OpenBoundary(Effect):
                         ti.atomic_add(self.counters[4], 1)
                     slot += 1
 
-    @ti.kernel
-    def _outflow_velocity(self):
-        self._outflow_velocity_body(0.0)
-
     @ti.func
     def _outflow_velocity_body(self, dt):
         """The outflow buffer's velocity; and the fastest a buffer particle can move in the
@@ -327,7 +380,7 @@ class OpenBoundary(Effect):
             if s.kind[i] == INLET:
                 u = self.target[i].norm()
                 if ti.static(self.intensity > 0):
-                    damp = ti.max(1.0, (u / self.u_ref) ** self.wall_damping)
+                    damp = ti.max(1.0, self.damping.factor(u))
                     u += self.fluctuation_bound * damp
                 ti.atomic_max(wmax, u)
             if s.kind[i] == OUTLET:
@@ -433,7 +486,7 @@ class OpenBoundary(Effect):
         return [Pass("open_boundaries", "post_drift", self._step,
                      "move buffers; inlet->fluid (+ refill from spares), fluid->outlet, "
                      "outlet->spare", tracks_displacement=True),
-                Pass("outflow_velocity", "post_rates", lambda model, dt: self._outflow_velocity(),
+                Pass("outflow_velocity", "post_rates", None,
                      "outflow-buffer velocity = Shepard average of fluid neighbours",
                      body=self._outflow_velocity_body)]
 

@@ -157,7 +157,7 @@ def check_available(q: Quantity, fields, info: SceneInfo) -> None:
         if "eddy_viscosity" in missing:
             raise UserError(f"field {q.name} needs the particle field 'eddy_viscosity', but "
                             f"scene {info.name} has no sps effect (eddy viscosity); run with "
-                            "it on (bfs: --set sps=on) or render another field (--field speed)")
+                            "it on (--set closure=sps) or render another field (--field speed)")
         raise UserError(f"field {q.name} needs the particle field(s) {', '.join(missing)}, "
                         f"which this run does not have; render another field")
     if q.name == "eddy_viscosity_ratio" and info.nu is None:
