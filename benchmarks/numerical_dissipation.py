@@ -14,9 +14,13 @@ pressure, the volume constraint). The rest change one ingredient of ``accurate``
 
     python benchmarks/numerical_dissipation.py                 # the full table (≈ 10 min)
     python benchmarks/numerical_dissipation.py --resolutions 50 --options bfs accurate
+    python benchmarks/numerical_dissipation.py --workers 2 --threads 1 --runs sweeps/numdiss
 
-Writes ``benchmarks/results/numerical_dissipation.{json,md}``; the run folders go to a
-temporary directory outside the repository.
+The study is a sweep (``tisph.sweep``: one Dask task a run; ``--write-spec FILE`` writes its
+spec, as ``benchmarks/specs/numerical_dissipation.toml`` is), its rows turned into this
+study's rows and table. Writes ``benchmarks/results/numerical_dissipation.{json,md}``; the
+run folders go to ``--runs`` (a rerun skips the finished ones) or a temporary directory
+outside the repository.
 """
 
 from __future__ import annotations
@@ -24,8 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -62,29 +64,39 @@ OPTIONS: dict[str, tuple[str, dict]] = {
 }
 
 
-def run_case(folder: Path, resolution: int, re: float, sets: dict, threads: int) -> dict:
-    cmd = [sys.executable, "-m", "tisph", "taylor-green", "--resolution", str(resolution),
-           "--threads", str(threads),
-           "--t-end", "1", "--out", str(folder), "--force", "--quiet", "--no-render",
-           "--set", f"re={re:g}"]
-    for k, v in sets.items():
-        cmd += ["--set", f"{k}={v}"]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    wall = time.perf_counter() - t0
-    summary = folder / "summary.json"
-    if proc.returncode != 0 or not summary.exists():
-        last = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-        return {"ok": False, "error": last[:200], "wall_s": wall}
-    d = json.loads(summary.read_text())
-    m = d["metrics"]
-    return {"ok": True, "decay_rate": m["decay_rate"], "decay_rate_error":
-            m["decay_rate_error"], "l2_error": m["l2_error"], "steps": d["steps"],
-            "particles": d["particles"], "wall_s": wall,
-            "nu_eff": m["decay_rate"] / (16 * math.pi ** 2)}
+def spec(resolutions: list[int], options: list[str], viscous: list[str]) -> dict:
+    """The study as a sweep spec: each option at Re = 1e5 over the resolutions, the viscous
+    options at Re = 100 and 1000, 50 across; Taylor–Green to t = 1, the option its variant."""
+    blocks = [{"scenes": ["taylor-green"], "variant": name, "metric": "decay_rate_error",
+               "set": {**OPTIONS[name][1], "re": 1e5}, "grid": {"resolution": resolutions}}
+              for name in options]
+    blocks += [{"scenes": ["taylor-green"], "variant": name, "metric": "decay_rate_error",
+                "set": dict(OPTIONS[name][1]),
+                "grid": {"resolution": [50], "re": [100.0, 1000.0]}} for name in viscous]
+    return {"name": "numerical_dissipation", "t_end": 1.0, "runs": blocks}
+
+
+def legacy_row(row: dict) -> dict:
+    """A sweep row in this study's own row format (``numerical_dissipation.json``): option,
+    its doc, resolution, Re, ok, decay rate and its error, L2 error, steps, particles, the
+    run's process seconds and ν_eff = rate/(16π²)."""
+    name = row["variant"]
+    out = {"option": name, "doc": OPTIONS[name][0], "resolution": row["resolution"],
+           "re": float(row["set"]["re"])}
+    if row["status"] not in ("done", "resumed", "skipped"):
+        return {**out, "ok": False, "error": (row.get("message") or row["status"])[:200],
+                "wall_s": row.get("process_seconds")}
+    m = row["metrics"]
+    return {**out, "ok": True, "decay_rate": m["decay_rate"],
+            "decay_rate_error": m["decay_rate_error"], "l2_error": m["l2_error"],
+            "steps": row["steps"], "particles": row["particles"],
+            "wall_s": row["process_seconds"], "nu_eff": m["decay_rate"] / (16 * math.pi ** 2)}
 
 
 def main(argv=None) -> int:
+    import tisph
+    from tisph.app.bench import spec_toml
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--resolutions", type=int, nargs="+", default=[25, 50, 100])
     ap.add_argument("--options", nargs="+", default=list(OPTIONS), choices=list(OPTIONS))
@@ -92,22 +104,22 @@ def main(argv=None) -> int:
                     help="options also run at Re = 100 and 1000 (50 across)")
     ap.add_argument("--out", type=Path, default=RESULTS / "numerical_dissipation")
     ap.add_argument("--threads", type=int, default=2, help="CPU threads of each run")
+    ap.add_argument("--workers", type=int, default=1, help="runs at a time (LocalCluster)")
+    ap.add_argument("--scheduler", help="a Dask scheduler's address instead")
+    ap.add_argument("--runs", type=Path, help="the sweep's folder (default: a temporary one "
+                    "outside the repository); a rerun skips what it holds")
+    ap.add_argument("--write-spec", type=Path, help="write the study's spec, run nothing")
     a = ap.parse_args(argv)
-    tmp = Path(tempfile.mkdtemp(prefix="tisph_numdiss_"))
-    rows = []
-    for name in a.options:
-        doc, sets = OPTIONS[name]
-        for res in a.resolutions:
-            r = run_case(tmp / f"{name}_{res}", res, 1e5, sets, a.threads)
-            rows.append({"option": name, "doc": doc, "resolution": res, "re": 1e5, **r})
-            print(name, res, r.get("nu_eff", r.get("error")), f"{r['wall_s']:.1f}s",
-                  flush=True)
-    for name in a.viscous:
-        doc, sets = OPTIONS[name]
-        for re in (100.0, 1000.0):
-            r = run_case(tmp / f"{name}_re{re:g}", 50, re, sets, a.threads)
-            rows.append({"option": name, "doc": doc, "resolution": 50, "re": re, **r})
-            print(name, "Re", re, r.get("decay_rate_error", r.get("error")), flush=True)
+    study = spec(a.resolutions, a.options, a.viscous)
+    if a.write_spec:
+        a.write_spec.write_text(spec_toml(study, "Generated by python benchmarks/"
+                                          "numerical_dissipation.py --write-spec FILE"))
+        return 0
+    runs = a.runs or Path(tempfile.mkdtemp(prefix="tisph_numdiss_"))
+    r = tisph.sweep(study, out=runs, threads_per_run=a.threads,
+                    workers=None if a.scheduler else a.workers, scheduler=a.scheduler)
+    rows = [legacy_row(x) for x in r.rows]
+    print(r.line())
     stamp = time.strftime("%Y-%m-%d %H:%M")
     a.out.with_suffix(".json").write_text(json.dumps({"date": stamp, "rows": rows},
                                                      indent=1))
@@ -116,39 +128,37 @@ def main(argv=None) -> int:
     return 0
 
 
+def _cell(r: dict | None) -> str:
+    if r is None:
+        return "–"
+    if not r["ok"]:
+        return "failed: " + r["error"][:60]
+    return f"{r['nu_eff']:.2e} ({r['wall_s']:.0f} s)"
+
+
 def table(rows: list, stamp: str, a) -> str:
+    """The study's Markdown, laid out by the shared report module (:mod:`tisph.app.report`)."""
+    from tisph.app.report import markdown_table, pivot
+
     inv = [r for r in rows if r["re"] == 1e5]
-    res = sorted({r["resolution"] for r in inv})
+    _, res, by = pivot(inv, lambda r: r["option"], lambda r: r["resolution"])
     out = [f"`python benchmarks/numerical_dissipation.py --threads {a.threads}` ({stamp}, "
            "2-core CPU, f32; Taylor–Green, t = 1).", "",
            "Effective viscosity ν_eff = (KE decay rate)/(16π²) of the vortex at Re = 1e5 "
-           "(physical ν = 1e-5), in U L; in brackets the wall seconds of the run.", "",
-           "| option | what | " + " | ".join(f"{n} across" for n in res) + " |",
-           "|---|---|" + "---|" * len(res)]
-    by = {(r["option"], r["resolution"]): r for r in inv}
-    for name in a.options:
-        cells = []
-        for n in res:
-            r = by.get((name, n))
-            if r is None:
-                cells.append("–")
-            elif not r["ok"]:
-                cells.append("failed: " + r["error"].replace("|", "/")[:60])
-            else:
-                cells.append(f"{r['nu_eff']:.2e} ({r['wall_s']:.0f} s)")
-        out.append(f"| `{name}` | {OPTIONS[name][0]} | " + " | ".join(cells) + " |")
+           "(physical ν = 1e-5), in U L; in brackets the wall seconds of the run.", ""]
+    out += markdown_table(["option", "what", *(f"{n} across" for n in res)],
+                          [[f"`{name}`", OPTIONS[name][0],
+                            *(_cell(by.get((name, n))) for n in res)] for name in a.options])
     vis = [r for r in rows if r["re"] != 1e5]
     if vis:
+        _, _, at = pivot(vis, lambda r: r["option"], lambda r: r["re"])
         out += ["", "Viscous vortex, 50 across: relative decay-rate error against 16π²/Re "
-                "(and the L2 velocity error at t = 1).", "",
-                "| option | Re = 100 | Re = 1000 |", "|---|---|---|"]
-        for name in a.viscous:
-            cells = []
-            for re in (100.0, 1000.0):
-                r = next((x for x in vis if x["option"] == name and x["re"] == re), None)
-                cells.append("failed" if r is None or not r["ok"] else
-                             f"{100 * r['decay_rate_error']:.2f} % ({100 * r['l2_error']:.2f} %)")
-            out.append(f"| `{name}` | " + " | ".join(cells) + " |")
+                "(and the L2 velocity error at t = 1).", ""]
+        out += markdown_table(["option", "Re = 100", "Re = 1000"], [
+            [f"`{name}`", *("failed" if at.get((name, re)) is None or not at[(name, re)]["ok"]
+                            else f"{100 * at[(name, re)]['decay_rate_error']:.2f} % "
+                                 f"({100 * at[(name, re)]['l2_error']:.2f} %)"
+                            for re in (100.0, 1000.0))] for name in a.viscous])
     return "\n".join(out) + "\n"
 
 

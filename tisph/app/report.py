@@ -1,5 +1,9 @@
 """Tables and plots from a sweep's rows, shared by every study that runs as a sweep.
 
+:func:`pivot` and :func:`markdown_table` lay rows out as a study's table (one line per
+variant, one column per resolution or parameter value), as ``benchmarks/numerical_dissipation.py``
+does.
+
 :func:`write_accuracy` turns rows into the accuracy-against-cost report that ``tisph bench
 accuracy`` (and a spec with ``report = "accuracy"``) writes: ``accuracy.csv`` (the rows, the
 Pareto front marked), ``accuracy.md`` (the table; per scene and variant the fitted order
@@ -16,6 +20,28 @@ import math
 from pathlib import Path
 
 from tisph.app.costmodel import GroupModel, fit_all, ok_rows, steady_seconds, total_seconds
+
+
+def pivot(rows: list[dict], line_of, column_of) -> tuple[list, list, dict]:
+    """(lines, columns, {(line, column): row}): the distinct ``line_of(row)`` in the rows'
+    order, the distinct ``column_of(row)`` sorted, the row at each (the last one wins)."""
+    lines, cells = [], {}
+    for r in rows:
+        key = line_of(r)
+        if key not in lines:
+            lines.append(key)
+        cells[(key, column_of(r))] = r
+    columns = sorted({c for _, c in cells})
+    return lines, columns, cells
+
+
+def markdown_table(header: list[str], lines: list[list[str]]) -> list[str]:
+    """A Markdown table: the header, its rule, one line per list of cells (a ``|`` in a
+    cell becomes ``/``)."""
+    def row(cells):
+        return "| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |"
+
+    return [row(header), "|" + "---|" * len(header)] + [row(cells) for cells in lines]
 
 
 def _finite(v) -> bool:
