@@ -51,7 +51,8 @@ def cluster(tmp_path_factory):
     sched_file = here / "scheduler.json"
     log = open(here / "cluster.log", "w")
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
-                               "--no-dashboard", "--scheduler-file", str(sched_file)],
+                               "--no-dashboard", "--dashboard-address", "127.0.0.1:0",
+                               "--scheduler-file", str(sched_file)],
                               cwd=here, stdout=log, stderr=log)]
     for i in range(2):
         procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", str(sched_file),

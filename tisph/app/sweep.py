@@ -311,7 +311,7 @@ def _client(scheduler: str | None, workers: int | None, threads: int):
         return c, [c]
     n = workers or max(1, (os.cpu_count() or 1) // threads)
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     c = Client(cluster)
     return c, [cluster, c]
 
@@ -324,7 +324,6 @@ def _run(sp: Spec, out: Path, connect, threads: int, progress: bool,
     from tqdm import tqdm
 
     started = time.time()
-    out.mkdir(parents=True, exist_ok=True)
     runs = out / "runs"
     rows: dict[str, dict] = {}
     todo = []
@@ -336,7 +335,8 @@ def _run(sp: Spec, out: Path, connect, threads: int, progress: bool,
         else:
             todo.append(job)
     eta = Eta(threads)
-    client = connect() if todo else None
+    client = connect() if todo else None  # a scheduler that cannot be reached: nothing made
+    out.mkdir(parents=True, exist_ok=True)
     workers = max(1, len(client.scheduler_info().get("workers", {}))) if todo else 1
     bar = tqdm(total=len(todo), desc=f"sweep {sp.name}", unit="run", file=sys.stderr,
                disable=not progress or not todo, dynamic_ncols=True,
