@@ -60,7 +60,7 @@ def diagnose(run: Path) -> dict:
         nus.append(float(nu[sel].mean()))
     nu_t = float(np.mean(nus)) if nus else float("nan")
     return {"run": str(run), "particles": summary["particles"],
-            "reattachment_length": summary.get("reattachment_length"),
+            "reattachment_length": summary["metrics"].get("reattachment_length"),
             "delta": delta, "h_ratio": params["h_ratio"], "resolution": params["resolution"],
             "wall_function": params["wall_function"],
             "resolved_uv": resolved, "modelled_uv": modelled, "nu_t_particles": nu_t,

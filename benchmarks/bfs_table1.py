@@ -128,7 +128,7 @@ def collect_row(run: Path) -> dict:
     for k in ("reattachment_length", "reattachment_interval", "reattachment_batches",
               "averaging_window"):
         s["metrics"][k] = again.get(k)
-        s[k] = again.get(k)
+    s = {**s, **s["metrics"]}  # the run's figures and its metrics, read alike below
     meta = json.loads((run / "scene.json").read_text())
     preset, closure = run.name.split("_", 1)
     p = meta["params"]

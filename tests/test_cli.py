@@ -98,8 +98,9 @@ def test_tiny_run_writes_summary(tmp_path):
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
     for key in ("scene", "particles", "steps", "sim_time", "wall_seconds",
-                "particle_steps_per_second", "arch", "precision", "version", "l2_error"):
+                "particle_steps_per_second", "arch", "precision", "version"):
         assert key in s
+    assert "l2_error" in s["metrics"] and "l2_error" not in s  # each metric once
     assert s["complete"] is True and abs(s["sim_time"] - 0.05) < 1e-9
     assert (out / "snapshots.xdmf").exists() and list((out / "snapshots").glob("*.h5"))
     assert not list(out.rglob(".*.tmp*"))  # no temporary file left behind
@@ -206,7 +207,7 @@ def test_too_short_bfs_completes_with_null_metrics_and_a_reason(tmp_path):
     assert "Traceback" not in r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["complete"] is True and s["sim_time"] == pytest.approx(0.01, abs=1e-12)
-    assert s["reattachment_length"] is None and s["metrics"]["reattachment_length"] is None
+    assert s["metrics"]["reattachment_length"] is None and "reattachment_length" not in s
     assert "before the first sample" in s["metrics_null"]["reattachment_length"]
 
 

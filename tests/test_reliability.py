@@ -157,7 +157,8 @@ def test_poiseuille_killed_and_resumed_matches_uninterrupted(tmp_path, integrato
     r = tisph("resume", str(run), "--quiet")
     assert r.returncode == 0, r.stderr
     sa, sb = assert_same_end(ref, run)
-    assert sa["steps"] == sb["steps"] and abs(sa["l2_error"] - sb["l2_error"]) < 1e-9
+    assert sa["steps"] == sb["steps"]
+    assert abs(sa["metrics"]["l2_error"] - sb["metrics"]["l2_error"]) < 1e-9
 
 
 def read_movie(path):
@@ -230,14 +231,18 @@ def test_bfs_with_buffers_killed_and_resumed(tmp_path):
     r = tisph("resume", str(run), "--quiet")
     assert r.returncode == 0, r.stderr
     sa, sb = assert_same_end(ref, run)
-    assert sa["reattachment_length"] == pytest.approx(sb["reattachment_length"], abs=1e-9)
-    assert sa["mass_in"] == sb["mass_in"] and sa["mass_out"] == sb["mass_out"]
+    assert sa["metrics"]["reattachment_length"] == pytest.approx(
+        sb["metrics"]["reattachment_length"], abs=1e-9)
+    assert sa["metrics"]["mass_in"] == sb["metrics"]["mass_in"]
+    assert sa["metrics"]["mass_out"] == sb["metrics"]["mass_out"]
     # `analyze` recomputes the same analysis from the saved mean field
     r = tisph("analyze", str(ref))
     assert r.returncode == 0, r.stderr
     an = json.loads((ref / "analysis.json").read_text())
-    assert an["reattachment_length"] == pytest.approx(sa["reattachment_length"], abs=1e-9)
-    assert an["mass_flux_balance"] == pytest.approx(sa["mass_flux_balance"], abs=1e-12)
+    assert an["reattachment_length"] == pytest.approx(sa["metrics"]["reattachment_length"],
+                                                      abs=1e-9)
+    assert an["mass_flux_balance"] == pytest.approx(sa["metrics"]["mass_flux_balance"],
+                                                    abs=1e-12)
     assert (ref / "streamlines.png").exists() and (ref / "profiles.csv").exists()
 
 
@@ -282,7 +287,8 @@ def test_sigterm_stops_a_bfs_run_that_resumes_bit_for_bit(tmp_path):
     assert r.returncode == 0, r.stderr
     sa, sb = assert_same_end(ref, run)
     assert sa["steps"] == sb["steps"] and sb["complete"] is True
-    assert sa["reattachment_length"] == pytest.approx(sb["reattachment_length"], abs=1e-9)
+    assert sa["metrics"]["reattachment_length"] == pytest.approx(
+        sb["metrics"]["reattachment_length"], abs=1e-9)
 
 
 def test_sigint_stops_with_status_130_a_summary_and_the_movie_part_on_disk(tmp_path):
