@@ -45,6 +45,7 @@ def analyse(mean: dict, h: float, batches: list | None, rows_t, rows, xs, run_di
         separation_points,
     )
     from tisph.cases.bfs.streamlines import plot_streamlines
+    from tisph.services.analysis.stats import stationarity
 
     run_dir = Path(run_dir) if run_dir is not None else None
     xr = mean_reattachment_length(mean["xs"], mean["ys"], mean["u_mean"], mean["fluid"], h)
@@ -62,6 +63,11 @@ def analyse(mean: dict, h: float, batches: list | None, rows_t, rows, xs, run_di
             ci = batch_means_interval(np.asarray(vals), n_batches=len(vals))
             out["reattachment_interval"] = float(ci["half_width"])
             out["reattachment_batches"] = vals
+            # a mean is a result only if its window is stationary: its batch means neither
+            # trend nor differ between halves (services/analysis/stats.py)
+            st = stationarity(vals)
+            out["reattachment_stationary"] = st["stationary"]
+            out["reattachment_stationarity"] = st
     if rows is not None and len(rows):
         t = np.asarray(rows_t)
         sel = t >= mean["t_start"] - 1e-9

@@ -12,7 +12,11 @@ import math
 
 import numpy as np
 
-__all__ = ["batch_means_interval", "mser_truncation", "statistically_steady"]
+__all__ = ["batch_means_interval", "mser_truncation", "stationarity", "statistically_steady"]
+
+#: significance level of the stationarity tests (a stationary window fails one by chance this
+#: often)
+SIGNIFICANCE = 0.05
 
 #: number of sub-batches each comparison window is cut into to estimate sampling errors
 N_SUB = 10
@@ -198,3 +202,58 @@ def batch_means_interval(series, n_batches: int = 10, confidence: float = 0.95) 
         "max": float(x.max()),
         "batch_means": m.tolist(),
     }
+
+
+def stationarity(batch_means, significance: float = SIGNIFICANCE) -> dict:
+    """Is a time-averaged metric stationary over its window? Two tests on its batch means
+    m_0 .. m_{K-1} (consecutive, equally long batches of the window, as for its interval):
+
+    * **trend**: the least-squares slope b of m_k against k, with its standard error
+      s_b = s_r / sqrt(Σ (k − k̄)²) (s_r the residual standard deviation, K − 2 degrees of
+      freedom); t = b / s_b against Student's t, two-sided;
+    * **halves**: the mean of the first ⌊K/2⌋ batch means against that of the last ⌊K/2⌋
+      (Welch's t-test, unequal variances).
+
+    The window is stationary when neither test rejects at ``significance`` (5 % by default):
+    a drift of the mean over the window, such as a transient still dying out, makes the
+    batch means trend and the halves differ. Like the batch-means interval
+    (:func:`batch_means_interval`) the tests take the batch means as independent, valid when
+    the batches are much longer than the metric's correlation time. With fewer than 4 batch
+    means nothing can be judged (``stationary`` None).
+
+    Returns a dict: ``stationary`` (True / False / None), ``drift`` (b·(K − 1), the change of
+    the mean across the window the trend implies), ``trend_p``, ``halves_difference`` (last
+    half minus first), ``halves_p``, ``batches`` (K), ``significance`` and ``test`` (one line).
+    """
+    from scipy import stats as sps
+
+    m = np.asarray(batch_means, dtype=float).ravel()
+    m = m[np.isfinite(m)]
+    k = m.size
+    out = {"stationary": None, "batches": int(k), "significance": float(significance),
+           "test": (f"trend of the batch means (t-test on the slope) and first against "
+                    f"second half (Welch), each two-sided at {significance:g}")}
+    if k < 4:
+        out["reason"] = f"{k} batch means: at least 4 are needed to judge"
+        return out
+    idx = np.arange(k, dtype=float)
+    dk = idx - idx.mean()
+    slope = float((dk * (m - m.mean())).sum() / (dk * dk).sum())
+    resid = m - m.mean() - slope * dk
+    s_r = float(np.sqrt((resid * resid).sum() / (k - 2)))
+    if s_r == 0.0:
+        trend_p = 1.0 if slope == 0.0 else 0.0
+    else:
+        t = slope / (s_r / math.sqrt(float((dk * dk).sum())))
+        trend_p = float(2.0 * sps.t.sf(abs(t), k - 2))
+    half = k // 2
+    a, b = m[:half], m[k - half:]
+    diff = float(b.mean() - a.mean())
+    if np.std(a, ddof=1) == 0.0 and np.std(b, ddof=1) == 0.0:
+        halves_p = 1.0 if diff == 0.0 else 0.0
+    else:
+        halves_p = float(sps.ttest_ind(a, b, equal_var=False).pvalue)
+    out.update(stationary=bool(trend_p > significance and halves_p > significance),
+               drift=slope * (k - 1), trend_p=trend_p, halves_difference=diff,
+               halves_p=halves_p)
+    return out
