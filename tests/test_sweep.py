@@ -295,3 +295,33 @@ def test_numerical_dissipation_is_a_sweep_and_its_results_stay_valid():
     stamp = md.split("(", 1)[1].split(",", 1)[0]
     a = types.SimpleNamespace(threads=1, options=list(nd.OPTIONS), viscous=viscous)
     assert nd.table(data["rows"], stamp, a) == md
+
+
+def test_what_a_run_folder_holds(tmp_path):
+    """The sweep's reading of a folder: a complete summary is finished (skipped), an
+    instability (its message at the summary's top level, or under metrics in older
+    summaries) is a result (unstable, not rerun), scene.json with either checkpoint is a run
+    to resume, anything else (nothing, a scene.json alone, a stopped summary without a
+    checkpoint) starts afresh."""
+    from tisph.app.sweep import folder_state
+
+    def folder(name, **files):
+        d = tmp_path / name
+        d.mkdir()
+        for f, text in files.items():
+            (d / f.replace("_", ".", 1)).write_text(text)
+        return d
+
+    stopped = json.dumps({"complete": False, "stopped": "signal", "metrics": {}})
+    assert folder_state(folder("a", summary_json=json.dumps({"complete": True}))) == "complete"
+    assert folder_state(folder("b", summary_json=json.dumps(
+        {"complete": False, "instability": "density left the band", "metrics": {}}))) == \
+        "unstable"
+    assert folder_state(folder("c", summary_json=json.dumps(
+        {"complete": False, "metrics": {"instability": "old form"}}))) == "unstable"
+    assert folder_state(folder("d", scene_json="{}", checkpoint_h5="",
+                               summary_json=stopped)) == "checkpoint"
+    assert folder_state(folder("e", scene_json="{}", **{"checkpoint.prev_h5": ""})) == \
+        "checkpoint"
+    assert folder_state(folder("f", scene_json="{}", summary_json=stopped)) == "fresh"
+    assert folder_state(tmp_path / "missing") == "fresh"

@@ -18,9 +18,10 @@ unstable run is a result (status ``unstable``), not retried. No failure ends the
 
 The sweep writes ``OUT/sweep.json`` and ``OUT/sweep.csv``, one row per run in spec order:
 the settings, the metrics (and the row's ``error``, the scene's reference error for the
-spec's ``metric``), particles, steps, dx, ``wall_seconds`` (the run's loop),
-``process_seconds`` (its whole process), ``startup_seconds``,
-``particle_steps_per_second_steady``, status, exit status, host and CPU.
+spec's ``metric``), particles, steps, dx, ``wall_seconds``, ``startup_seconds`` and
+``steady_seconds`` (the run's session, as its summary.json has them), ``process_seconds``
+(the subprocess, as the worker timed it), ``particle_steps_per_second_steady``, status,
+exit status, host and CPU.
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ LOCK_WAIT_SECONDS = 300.0
 FIELDS = ("run", "scene", "variant", "resolution", "particles_requested", "precision", "arch",
           "integrator", "t_end", "repeat", "status", "exit_status", "attempts", "particles",
           "steps", "dx", "sim_time", "wall_seconds", "process_seconds", "startup_seconds",
+          "steady_seconds",
           "particle_steps_per_second", "particle_steps_per_second_steady", "step_seconds",
           "dt_limited_by", "metric", "error", "threads", "host", "cpu", "message", "run_dir")
 OK = ("done", "resumed", "skipped")
@@ -72,11 +74,18 @@ def folder_state(run_dir: Path) -> str:
     s = _summary(run_dir)
     if s is not None and s.get("complete"):
         return "complete"
-    if s is not None and isinstance(s.get("metrics"), dict) and "instability" in s["metrics"]:
+    if s is not None and _instability(s) is not None:
         return "unstable"
     if (run_dir / "scene.json").is_file() and any((run_dir / c).is_file() for c in CHECKPOINTS):
         return "checkpoint"
     return "fresh"
+
+
+def _instability(s: dict) -> str | None:
+    """An unstable run's message: at the summary's top level (under ``metrics`` in summaries
+    written before the two were separated)."""
+    m = s.get("metrics")
+    return s.get("instability") or (m.get("instability") if isinstance(m, dict) else None)
 
 
 def _summary(run_dir: Path) -> dict | None:
@@ -188,6 +197,7 @@ def make_row(job: Job, run_dir: Path, result: dict, attempts: int) -> dict:
         "sim_time": s.get("sim_time"), "wall_seconds": s.get("wall_seconds"),
         "process_seconds": result.get("process_seconds"),
         "startup_seconds": s.get("startup_seconds"),
+        "steady_seconds": s.get("steady_seconds"),
         "particle_steps_per_second": s.get("particle_steps_per_second"),
         "particle_steps_per_second_steady": s.get("particle_steps_per_second_steady"),
         "step_seconds": s.get("step_seconds"), "dt_limited_by": s.get("dt_limited_by"),
@@ -198,7 +208,7 @@ def make_row(job: Job, run_dir: Path, result: dict, attempts: int) -> dict:
         "set": dict(job.sets), "metrics": metrics, "params": params,
     }
     if status == "unstable":
-        row["message"] = metrics.get("instability")
+        row["message"] = _instability(s)
     return row
 
 
