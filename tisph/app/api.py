@@ -24,7 +24,8 @@ def run(scene, *, t_end: float | None = None, out: str | Path | None = None,
         arch: str = "cpu", precision: str = "f32", resolution: int | None = None,
         particles: str | int | None = None, params: dict | None = None,
         render: bool = True, quiet: bool = False, checkpoint_every: int | None = None,
-        threads: int | None = None, force: bool = False, max_steps: int | None = None):
+        threads: int | None = None, force: bool = False, max_steps: int | None = None,
+        init_from: str | Path | None = None):
     """Run a scene to ``t_end`` and return its :class:`~tisph.app.runner.RunResult`
     (``.summary``: the summary.json dict, ``.metrics``, ``.out``: the run folder).
 
@@ -70,7 +71,8 @@ def run(scene, *, t_end: float | None = None, out: str | Path | None = None,
                       resolution=resolution,
                       particles=None if particles is None else str(particles),
                       sets=dict(params or {}), force=force, checkpoint_every=checkpoint_every,
-                      progress=not quiet, max_steps=max_steps, render=render)
+                      progress=not quiet, max_steps=max_steps, render=render,
+                      init_from=None if init_from is None else str(init_from))
     sc, t_final = make_scene(scene, opts)
     run_dir = prepare_out_dir(sc.name, opts.out, force) if out is not None else None
     return run_sequence(sc, t_final, opts, run_dir)

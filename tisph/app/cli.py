@@ -51,6 +51,9 @@ def _run_options(p):
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="set a scene parameter or switch an effect (repeatable)")
     p.add_argument("--threads", type=int, help="CPU threads")
+    p.add_argument("--init-from", metavar="RUN_DIR",
+                   help="start from another run's state (same scene and geometry, any "
+                        "resolution), at its time")
     p.add_argument("--force", action="store_true", help="overwrite a non-empty --out")
     p.add_argument("--snapshot-every", type=float, help="sim time between HDF5 snapshots")
     p.add_argument("--frame-every", type=float, help="sim time between movie frames / PNGs")
@@ -88,7 +91,8 @@ def _options(a):
                       movie=a.movie, fps=a.fps, render_field=a.render_field,
                       checkpoint_every=a.checkpoint_every,
                       checkpoint_interval=a.checkpoint_interval,
-                      progress=not a.quiet, max_steps=a.max_steps, render=a.render)
+                      progress=not a.quiet, max_steps=a.max_steps, render=a.render,
+                      init_from=a.init_from)
 
 
 def _print_help():
@@ -111,6 +115,7 @@ usage:
 scenes: {', '.join(scenes())}
 run options: --arch cpu|gpu|cuda|vulkan|metal  --out DIR  --t-end T  --resolution R |
   --particles N  --precision f32|f64  --set name=value ...  --threads N  --force
+  --init-from RUN_DIR
   --snapshot-every T  --frame-every T  --movie/--no-movie  --fps F  --field F
   --checkpoint-every K  --checkpoint-interval SECONDS  --quiet
 two checkpoints are kept (checkpoint.h5, checkpoint.prev.h5); RUN/tisph.lock keeps a second

@@ -154,4 +154,5 @@ def summary(scene, sim, opts, metrics: dict, complete: bool, session: Session) -
         "cfl": sim.model.limiter.c["cfl"], "cfl_capped": sim.model.limiter.cfl_capped,
         "metrics_doc": scene.metrics_doc,
         "metrics": metrics,
+        **({"init_from": sim.records["init_from"][0]} if "init_from" in sim.records else {}),
     }

@@ -63,6 +63,7 @@ class RunOptions:
     progress: bool = True
     max_steps: int | None = None
     render: bool = True
+    init_from: str | None = None  # a run folder whose state this run starts from
 
 
 def make_scene(scene, opts: RunOptions):
@@ -225,6 +226,15 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
     start_backend(opts.arch, opts.precision, opts.threads, quiet=not opts.progress)
     estimate = scene.estimate(t_end) if checkpoint is None else None
     model = build_model(scene)
+    start = None
+    if opts.init_from is not None and checkpoint is None:
+        from tisph.app.init_from import initial_state
+
+        start = initial_state(scene, model, opts.init_from)  # refused before any output
+        if not t_end > start["source_time"]:
+            raise UserError(f"--init-from {opts.init_from}: its state is at t = "
+                            f"{start['source_time']:g}, past --t-end {t_end:g}; give a later "
+                            "--t-end", param="t_end")
     if checkpoint is not None:
         ck = checkpoint[0]
         if model.state.n != len(ck["state"]["x"]):
@@ -233,16 +243,16 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
                             "run)")
     if run_dir is None or guard is not None:
         return _advance(scene, model, t_end, opts, run_dir, guard, checkpoint, estimate,
-                        scene_callbacks, started)
+                        scene_callbacks, started, start)
     from tisph.services.reliability.guard import RunGuard
 
     with RunGuard(run_dir, create=True) as g:
         return _advance(scene, model, t_end, opts, run_dir, g, checkpoint, estimate,
-                        scene_callbacks, started)
+                        scene_callbacks, started, start)
 
 
 def _advance(scene, model, t_end, opts, run_dir, guard, checkpoint, estimate,
-             scene_callbacks, started: float) -> RunResult:
+             scene_callbacks, started: float, start: dict | None = None) -> RunResult:
     from tisph.engine.simulation import Simulation
 
     movie_missing = None
@@ -259,6 +269,9 @@ def _advance(scene, model, t_end, opts, run_dir, guard, checkpoint, estimate,
             movie_missing = check_movie_encoder(opts)
     sim = Simulation(model, t_end, max_steps=opts.max_steps)
     sim.startup_origin = started
+    if start is not None:  # --init-from: the state, and so the clock, of the source run
+        sim.time = start["source_time"]
+        sim.records["init_from"] = [start]
     watch = attach_outputs(sim, scene, run_dir, opts, t_end, scene_callbacks)
     if checkpoint is not None:
         from tisph.services.reliability.checkpoint import restore

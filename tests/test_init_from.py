@@ -1,0 +1,100 @@
+"""``--init-from RUN_DIR`` (``tisph/app/init_from.py``): a run started from another run's
+state."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import tisph
+from tisph.app.init_from import shepard
+from tisph.engine.fields.state import FLUID
+
+
+def _lattice(n: int) -> tuple[np.ndarray, float]:
+    g = (np.arange(n) + 0.5) / n
+    x, y = np.meshgrid(g, g, indexing="ij")
+    return np.column_stack([x.ravel(), y.ravel()]), 1.0 / n
+
+
+def _taylor_green(x: np.ndarray) -> np.ndarray:
+    a, b = 2 * np.pi * x[:, 0], 2 * np.pi * x[:, 1]
+    return np.column_stack([np.sin(a) * np.cos(b), -np.cos(a) * np.sin(b)])
+
+
+@pytest.mark.parametrize("coarse,fine", [(32, 48), (64, 96)])
+def test_a_taylor_green_field_onto_a_finer_lattice_keeps_its_analytic_error(coarse, fine):
+    """The Taylor–Green velocity on a periodic coarse lattice (h_s = 1.3 dx), interpolated
+    onto a finer one: a Shepard sum of a smooth kernel smooths a mode of wavenumber k by
+    1 − k²σ²/2 + O(k⁴σ⁴), σ² the kernel's variance along one axis (Wendland C2 of support
+    2h: σ² = ½ ∫q³W / ∫qW · h² = 0.2785 h², by quadrature here), and the lattice sum equals
+    the integral to far better than that at h = 1.3 dx. So the relative RMS error of the
+    interpolated field is k²σ²/2 (k = 2π√2: 1.81 % at 32 → 48, 0.45 % at 64 → 96), within 5 %
+    of itself (the O(k⁴σ⁴) term is 1 % of it at the coarser pair)."""
+    w = lambda q: max(0.0, 1 - q / 2) ** 4 * (2 * q + 1)  # noqa: E731
+    s2 = 0.5 * quad(lambda q: q ** 3 * w(q), 0, 2)[0] / quad(lambda q: q * w(q), 0, 2)[0]
+    xs, dxs = _lattice(coarse)
+    xd, _ = _lattice(fine)
+    h = 1.3 * dxs
+    got, found = shepard(xs, np.full(len(xs), dxs ** 2), {"v": _taylor_green(xs)}, h, xd,
+                         [0, 0], [1, 1], np.array([True, True]))
+    exact = _taylor_green(xd)
+    err = np.sqrt(np.mean((got["v"] - exact) ** 2) / np.mean(exact ** 2))
+    want = (2 * np.pi * np.sqrt(2)) ** 2 * s2 * h * h / 2
+    assert found.all()
+    assert err == pytest.approx(want, rel=0.05)
+
+
+def test_a_poiseuille_flow_from_a_coarser_developed_run_is_developed_at_once(tmp_path):
+    """A start-up Poiseuille flow at 10 across, run to t = 2 (its slowest mode decays as
+    exp(−π²ν t), 2 % of its start by then at Re = 5), is the source of a 20-across run
+    from t = 2 to 2.02 (14 steps). Started from rest, that run would be ~100 % off the
+    developed analytic profile (l2_error ≈ 1). Started from the source, it carries the
+    source's own error (2.16 % measured) less what the finer run relaxes in its steps, plus
+    the interpolation's smoothing of the parabola, ½|u''|σ²/u_max = ½ · 8 · 0.2785 h_s² =
+    1.9 % at h_s = 0.13: at most the source's error + 1.9 %. The run's clock starts at the
+    source's time, and the summary records the start."""
+    src = tisph.run("poiseuille", t_end=2.0, resolution=10, out=tmp_path / "coarse",
+                    render=False, quiet=True)
+    warm = tisph.run("poiseuille", t_end=2.02, resolution=20, out=tmp_path / "fine",
+                     render=False, quiet=True, init_from=tmp_path / "coarse")
+    start = warm.summary["init_from"]
+    assert start["source_time"] == pytest.approx(2.0) and start["without_source"] == 0
+    fluid = np.asarray(warm.sim.model.spec.particles["kind"]) == FLUID
+    assert start["set"] == int(fluid.sum())  # every fluid particle took the source's state
+    assert warm.summary["steps"] < 30 and warm.summary["sim_time"] == pytest.approx(2.02)
+    assert warm.metrics["l2_error"] <= src.metrics["l2_error"] + 0.019
+
+
+def _cli(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tisph", *args, "--arch", "cpu",
+                           "--no-render", "--quiet"], capture_output=True, text=True)
+
+
+def test_bad_sources_are_refused_in_one_line_before_any_output(tmp_path):
+    """Another scene, another geometry (the dam break's tank longer), a folder that is no
+    run, a corrupt scene.json, and an end time before the source's: each exit status 2 with
+    one line on stderr naming --init-from, and no output folder."""
+    src = tmp_path / "src"
+    tisph.run("dam-break", t_end=0.02, resolution=8, out=src, render=False, quiet=True)
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "scene.json").write_text("{not json")
+    cases = [(["couette", "--init-from", str(src)], "not of couette"),
+             (["dam-break", "--resolution", "8", "--set", "tank_length=9",
+               "--init-from", str(src)], "another geometry"),
+             (["dam-break", "--init-from", str(tmp_path)], "no scene.json"),
+             (["dam-break", "--init-from", str(junk)], "corrupt"),
+             (["dam-break", "--resolution", "8", "--t-end", "0.01", "--init-from", str(src)],
+              "past --t-end")]
+    for k, (args, needle) in enumerate(cases):
+        out = tmp_path / f"out{k}"
+        r = _cli(*args, "--out", str(out))
+        assert r.returncode == 2, (args, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and needle in lines[0] and "--init-from" in lines[0], lines
+        assert not out.exists()
+    assert json.loads((src / "summary.json").read_text())["complete"] is True

@@ -1,0 +1,152 @@
+"""``--init-from RUN_DIR``: start a run from another run's state, at the same or another
+resolution.
+
+A fine run of a flow that takes long to develop (the step's recirculation, a channel's
+profile) spends most of its time getting there. Started from a coarser run's developed
+state instead, it only has to relax the coarse run's discretisation error. The new
+particles take the source's velocity, density and the closure's transported fields (k, ε)
+by a Shepard-corrected SPH interpolation of the source's fluid particles,
+
+    f(x_a) = Σ_b f_b W(x_a − x_b, h_s) V_b / Σ_b W(x_a − x_b, h_s) V_b,   V_b = m_b/ρ_b,
+
+with the source's smoothing length h_s (Wendland C2 of support 2 h_s; the Shepard ratio
+makes the kernel's normalisation cancel, and reproduces a constant exactly and a linear
+field to O(h_s²) on a regular source lattice). Only fluid targets are set: walls keep the
+velocities the scene gives them, the inflow buffer its prescribed ones, spares stay parked.
+A fluid target with no source fluid within 2 h_s (a region the source did not cover) keeps
+the scene's own initial state, and is counted.
+
+The source is the run's newest snapshot (all particle fields), else its checkpoint. It is
+refused, in one line with exit status 2, when it is missing or unreadable, from another
+scene, in another dimension, or of another geometry (other solids or periodic axes).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from tisph.base.errors import UserError
+from tisph.engine.fields.state import FLUID
+
+#: the fields a target takes from the source, where both runs carry them
+INTERPOLATED = ("v", "rho", "turbulent_kinetic_energy", "dissipation_rate")
+
+
+def load_source(run_dir) -> tuple[dict, dict, float]:
+    """(particle arrays, scene.json, time) of the newest state of ``run_dir``."""
+    from tisph.services.io.snapshots import list_snapshots, read_snapshot
+
+    run_dir = Path(run_dir)
+    meta_path = run_dir / "scene.json"
+    if not meta_path.is_file():
+        raise UserError(f"--init-from {run_dir}: no scene.json there; give the folder of a "
+                        "tisph run", param="init_from")
+    try:
+        meta = json.loads(meta_path.read_text())
+        meta["scene"], meta["h"], meta["dim"]  # noqa: B018 (the keys a source needs)
+    except (OSError, ValueError, KeyError) as exc:
+        raise UserError(f"--init-from {run_dir}: scene.json is corrupt ({exc}); give the "
+                        "folder of a complete tisph run", param="init_from") from None
+    snaps = list_snapshots(run_dir)
+    if snaps:
+        arrays, attrs = read_snapshot(snaps[-1])
+        return arrays, meta, float(attrs.get("time", 0.0))
+    from tisph.services.reliability.checkpoint import load_checkpoint
+
+    try:
+        ck, _ = load_checkpoint(run_dir)
+    except UserError as exc:
+        raise UserError(f"--init-from {run_dir}: no snapshot and no usable checkpoint "
+                        f"({exc})", param="init_from") from None
+    return ck["state"], meta, float(ck["attrs"]["time"])
+
+
+def check_compatible(scene, model, meta: dict, run_dir) -> None:
+    """The source must be a run of the same scene, dimension and geometry."""
+    if meta["scene"] != scene.name:
+        raise UserError(f"--init-from {run_dir}: a run of {meta['scene']}, not of "
+                        f"{scene.name}; start from a run of the same scene",
+                        param="init_from")
+    if int(meta["dim"]) != model.dim:
+        raise UserError(f"--init-from {run_dir}: a {meta['dim']}D run, this is "
+                        f"{model.dim}D", param="init_from")
+    solids = [[list(map(float, lo)), list(map(float, hi))] for lo, hi in scene.solids()]
+    theirs = [[list(map(float, lo)), list(map(float, hi))] for lo, hi in meta.get("solids", [])]
+    periodic = list(map(bool, model.spec.domain.periodic))
+    if solids != theirs or list(map(bool, meta["domain"]["periodic"])) != periodic:
+        raise UserError(f"--init-from {run_dir}: another geometry (its solids or periodic "
+                        "axes differ); start from a run with the same geometry parameters",
+                        param="init_from")
+
+
+def _wendland(q: np.ndarray) -> np.ndarray:
+    """Wendland C2 of q = r/h, support q < 2, unnormalised (the Shepard ratio drops it)."""
+    t = np.clip(1.0 - 0.5 * q, 0.0, None)
+    return t ** 4 * (2.0 * q + 1.0)
+
+
+def shepard(src_x: np.ndarray, src_volume: np.ndarray, values: dict, h: float,
+            dst_x: np.ndarray, lo, hi, periodic) -> tuple[dict, np.ndarray]:
+    """The Shepard interpolation above of each array in ``values`` (per source particle) at
+    ``dst_x``; and the mask of targets that had a source within 2h. Periodic axes wrap."""
+    from scipy.spatial import cKDTree
+
+    lo = np.asarray(lo, float)
+    hi = np.asarray(hi, float)
+    span = hi - lo
+    # a periodic box for the tree: the periodic axes their period, the others a box far
+    # larger than the domain, so that nothing wraps across them
+    box = np.where(periodic, span, 4.0 * span.max() + 8.0 * h)
+    shift = lambda x: np.mod(x - lo, box)  # noqa: E731
+    tree = cKDTree(shift(src_x), boxsize=box)
+    pairs = tree.query_ball_point(shift(dst_x), r=2.0 * h)
+    out = {k: np.zeros((len(dst_x),) + np.shape(v)[1:]) for k, v in values.items()}
+    found = np.zeros(len(dst_x), bool)
+    for a, nb in enumerate(pairs):
+        if not nb:
+            continue
+        nb = np.asarray(nb)
+        d = dst_x[a] - src_x[nb]
+        d -= np.where(periodic, span, 0.0) * np.round(d / np.where(periodic, span, np.inf))
+        w = _wendland(np.linalg.norm(d, axis=1) / h) * src_volume[nb]
+        sw = w.sum()
+        if sw <= 0.0:
+            continue
+        found[a] = True
+        for k, v in values.items():
+            out[k][a] = np.tensordot(w, v[nb], axes=(0, 0)) / sw
+    return out, found
+
+
+def initial_state(scene, model, run_dir) -> dict:
+    """Overwrite ``model``'s fluid particles with the source run's state, interpolated;
+    a one-line account of it (source time, particles set, particles left without source)."""
+    arrays, meta, t_src = load_source(run_dir)
+    check_compatible(scene, model, meta, run_dir)
+    kind = np.asarray(arrays["kind"])
+    src = kind == FLUID
+    if not src.any():
+        raise UserError(f"--init-from {run_dir}: its state has no fluid particles",
+                        param="init_from")
+    st = model.state
+    names = [k for k in INTERPOLATED if k in arrays and st.has(k)]
+    x_src = np.asarray(arrays["x"], float)[src]
+    vol = np.asarray(arrays["m"], float)[src] / np.asarray(arrays["rho"], float)[src]
+    values = {k: np.asarray(arrays[k], float)[src] for k in names}
+    now = st.to_numpy(["x", "kind", *names])
+    dst = now["kind"] == FLUID
+    d = model.spec.domain
+    got, found = shepard(x_src, vol, values, float(meta["h"]), now["x"][dst].astype(float),
+                         d.lo, d.hi, np.asarray(d.periodic, bool))
+    idx = np.flatnonzero(dst)[found]
+    update = {}
+    for k in names:
+        a = now[k].copy()
+        a[idx] = got[k][found].astype(a.dtype)
+        update[k] = a
+    st.from_numpy(update)
+    return {"source": str(run_dir), "source_time": t_src, "source_particles": int(src.sum()),
+            "fields": names, "set": int(found.sum()), "without_source": int((~found).sum())}
