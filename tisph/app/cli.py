@@ -164,6 +164,12 @@ def _report(s, run_dir) -> int:
           f"t={s['sim_time']:.4g} in {s['wall_seconds']:.1f} s "
           f"({s['particle_steps_per_second'] / 1e6:.2f} M particle-steps/s{_steady(s)}); "
           f"{shown}")
+    from tisph.services.render.report import not_stationary
+
+    for name in not_stationary(s.get("metrics", {})):
+        print(f"tisph: {name} is not stationary over its averaging window (its batch means "
+              "drift): not a result yet; run longer or start the averaging later",
+              file=sys.stderr)
     print(f"output: {run_dir}")
     if s.get("movie_missing"):
         raise MovieEncoderMissing(f"no movie: {s['movie_missing']}; the run is complete, its "

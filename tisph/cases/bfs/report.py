@@ -66,8 +66,8 @@ def analyse(mean: dict, h: float, batches: list | None, rows_t, rows, xs, run_di
             # a mean is a result only if its window is stationary: its batch means neither
             # trend nor differ between halves (services/analysis/stats.py)
             st = stationarity(vals)
-            out["reattachment_stationary"] = st["stationary"]
-            out["reattachment_stationarity"] = st
+            out["reattachment_length_stationary"] = st["stationary"]
+            out["reattachment_length_stationarity"] = st
     if rows is not None and len(rows):
         t = np.asarray(rows_t)
         sel = t >= mean["t_start"] - 1e-9

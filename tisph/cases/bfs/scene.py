@@ -165,11 +165,11 @@ class BackwardFacingStep(Scene):
         "averaging_window": "[start, end] of the mean field's averaging (sim time)",
         "samples": "mean-field samples averaged",
         "reattachment_batches": "x_R/h of each batch mean (their interval above)",
-        "reattachment_stationary": "whether the averaging window is stationary: its batch "
+        "reattachment_length_stationary": "whether the averaging window is stationary: its batch "
                                    "means neither trend nor differ between halves at 5 % "
                                    "(null: fewer than 4 batches); a mean that is not is no "
                                    "result yet",
-        "reattachment_stationarity": "the two tests behind it: drift across the window, "
+        "reattachment_length_stationarity": "the two tests behind it: drift across the window, "
                                      "trend_p, halves_difference, halves_p",
         "mass_in": "particles (of one mass) that entered through the inflow over the run",
         "mass_out": "particles that left through the outflow over the run",

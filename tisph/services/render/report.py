@@ -82,10 +82,13 @@ def report_html(run_dir, summary: dict) -> str:
         docs = summary.get("metrics_doc") or {}
         parts += ["<h2>Metrics</h2>", "<table>",
                   "<tr><th>metric</th><th>value</th><th>meaning</th></tr>"]
+        unsteady = not_stationary(summary.get("metrics") or {})
         for k, v in metrics.items():
+            note = (" <strong>Not stationary over its averaging window: no result yet."
+                    "</strong>" if k in unsteady else "")
             parts.append(f"<tr><th>{html.escape(str(k))}</th><td class=\"num\">"
                          f"{html.escape(_fmt(v))}</td><td>{html.escape(str(docs.get(k, '')))}"
-                         "</td></tr>")
+                         f"{note}</td></tr>")
         parts.append("</table>")
     params = summary.get("params")
     if isinstance(params, dict) and params:
@@ -146,3 +149,10 @@ def write_report(run_dir, summary: dict | None = None) -> Path:
     path = run_dir / "report.html"
     write_text(path, report_html(run_dir, summary))
     return path
+
+
+def not_stationary(metrics: dict) -> list[str]:
+    """The metrics a scene marks as not stationary over their averaging window (a metric X
+    with ``X_stationary`` false, ``services/analysis/stats.stationarity``)."""
+    return [k[: -len("_stationary")] for k, v in metrics.items()
+            if k.endswith("_stationary") and v is False]
