@@ -26,7 +26,7 @@ def test_default_step_reattaches_at_its_coarse_value():
     particles, 8,177 steps; about a minute on one core). Its mean field is averaged over
     t = 8–20 (the start from the steadiness test), and the seven 2-unit batch means, 2.936 to
     3.216 h, give the run's ``reattachment_interval``, 0.1013 h = t(0.975, 6) s/√7.
-    The window passes the run's stationarity test (``reattachment_stationary``: no trend in
+    The window passes the run's stationarity test (``reattachment_length_stationary``: no trend in
     the batch means, p = 0.82; halves alike, p = 0.46), which the interval rests on.
     Measured x_R/h = 3.1055: the bubble of a run this short and coarse is less than half the
     developed one. Pinned at 3.1055 ± 3 × 0.1013 = ± 0.304 h. It is below the effects it
@@ -35,7 +35,7 @@ def test_default_step_reattaches_at_its_coarse_value():
     scene = BackwardFacingStep({"resolution": 12})
     sim, m = run_scene_inline(scene, 20.0)
     assert sim.completed
-    assert m["reattachment_stationary"] is True
+    assert m["reattachment_length_stationary"] is True
     assert m["reattachment_length"] == pytest.approx(3.1055, abs=0.304)
     # one bubble behind the step on the lower wall, none on the upper
     assert [p["type"] for p in m["separation_points"]["lower"]] == ["reattachment"]
