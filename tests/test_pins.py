@@ -32,7 +32,7 @@ def test_default_step_reattaches_at_its_coarse_value():
     developed one. Pinned at 3.1055 ± 3 × 0.1013 = ± 0.304 h. It is below the effects it
     guards, measured at the same setting: without the SPS closure x_R/h = 4.00 ± 0.21
     (+0.90 h), at 9 across to t = 40 2.07 (−1.0 h)."""
-    scene = BackwardFacingStep({"resolution": 12})
+    scene = BackwardFacingStep({"resolution": 12, "transient_time": 0.0})
     sim, m = run_scene_inline(scene, 20.0)
     assert sim.completed
     assert m["reattachment_length_stationary"] is True

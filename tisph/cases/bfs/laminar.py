@@ -84,7 +84,7 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
     # the turbulent scene's background pressure (0.01 rho0 c_s^2): without it, at Re_D = 100
     # and 20 across, particles next to the inlet walls clumped (with shifting) or went
     # through the wall (without) by t = 5 (measured)
-    defaults_override = {"density_band": 0.05, "background_pressure": 0.01,
+    defaults_override = {"transient_time": 0.0, "density_band": 0.05, "background_pressure": 0.01,
                          "shifting": True, "shifting_coefficient": 2.0, "h_ratio": 1.6,
                          "shifting_walls": "along", "viscosity": "morris"}
     metrics_doc = {

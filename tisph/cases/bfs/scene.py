@@ -133,8 +133,12 @@ class BackwardFacingStep(Scene):
                                    "its start value over this time (0 = off)", min=0.0),
         "spare_fraction": Param(0.1, "parked particles for recycling, fraction of fluid",
                                 min=0.001, max=0.5),
-        "averaging_start": Param(-1.0, "start of time averaging; -1 = from the steadiness "
-                                 "check of the probes", min=-1.0),
+        "averaging_start": Param(-1.0, "start of time averaging; -1 = automatic: the later of "
+                                 "the probes' steadiness check and transient_time, at most "
+                                 "3/4 of the run", min=-1.0),
+        "transient_time": Param(100.0, "the automatic averaging start is no earlier than this: "
+                                "the default run's measured transient (its reattachment's "
+                                "batch means trend until t = 100, docs/results.md)", min=0.0),
         "sample_interval": Param(0.05, "sim time between samples of the mean field",
                                  min=0.0, min_exclusive=True),
         "batch_span": Param(2.0, "sim time per averaging batch", min=0.0, min_exclusive=True),
@@ -178,7 +182,9 @@ class BackwardFacingStep(Scene):
         "wall_y_plus_max": "largest wall y+ of the wall functions at t_end",
         "wall_shear_stress_max": "largest wall shear stress of the wall functions at t_end",
     }
-    t_end_default = 40.0
+    # long enough to average over a stationary window after the measured transient (t = 100):
+    # 8.8 min on 2 threads of a 2-core Xeon
+    t_end_default = 150.0
     reference_velocity = 1.0
     energy_source = True
     panel_interval = 8.0
@@ -461,7 +467,7 @@ class BackwardFacingStep(Scene):
             except ValueError:  # too short a record to judge: average the second half
                 res = {}
             starts.append(res["t_start"] if res.get("steady") else 0.5 * t[-1])
-        start = float(max(starts))
+        start = max(float(max(starts)), self.params["transient_time"])
         return min(start, 0.75 * float(t[-1]))
 
     def finish(self, sim, run_dir, watch=None) -> dict:
