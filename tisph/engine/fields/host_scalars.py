@@ -7,7 +7,7 @@ step. Each of these values stays where the kernel that computes it writes it; th
 and the integrator name them here (``watch``), and ``fetch`` copies all of them into one
 host array with a single launch, at the end of the step. The host then reads the array.
 
-Measured on the CPU (2-core Xeon): an element read costs about 7 µs, this gather of 16
+Measured on a 2-core AMD EPYC: an element read costs about 7 µs, this gather of 16
 values about 40 µs, a ``to_numpy()`` of a 16-element field 100 µs; the default BFS made 8.3
 element reads a step before (``benchmarks/host_syncs.py``).
 """
