@@ -183,7 +183,7 @@ class BackwardFacingStep(Scene):
         "wall_shear_stress_max": "largest wall shear stress of the wall functions at t_end",
     }
     # long enough to average over a stationary window after the measured transient (t = 100):
-    # 8.8 min on 2 threads of a 2-core Xeon
+    # 916 s on a 2-core AMD EPYC (measured, docs/results.md section 6)
     t_end_default = 150.0
     reference_velocity = 1.0
     energy_source = True
