@@ -174,3 +174,14 @@ def load_rows(paths) -> tuple[list[dict], list[Path]]:
             rows += [r for r in data["rows"] if isinstance(r, dict)]
             used.append(p)
     return rows, used
+
+
+def duration_text(seconds: float | None) -> str:
+    """A duration as a person reads it: "42 s", "7.5 min", "3.2 h" ("n/a" for None)."""
+    if seconds is None:
+        return "n/a"
+    if seconds >= 3600:
+        return f"{seconds / 3600:.1f} h"
+    if seconds >= 60:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds:.1f} s"

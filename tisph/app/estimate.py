@@ -25,7 +25,7 @@ import math
 import time
 from pathlib import Path
 
-from tisph.app.costmodel import GroupModel, fit_all, load_rows
+from tisph.app.costmodel import GroupModel, duration_text, fit_all, load_rows
 from tisph.base.errors import UserError
 
 #: where the rows come from when ``--rows`` is not given (relative to the working folder)
@@ -254,16 +254,6 @@ def estimate(scene_name: str, *, resolution: float | None = None,
     return out
 
 
-def _secs(s: float | None) -> str:
-    if s is None:
-        return "n/a"
-    if s >= 3600:
-        return f"{s / 3600:.1f} h"
-    if s >= 60:
-        return f"{s / 60:.1f} min"
-    return f"{s:.1f} s"
-
-
 def format_estimate(e: dict) -> str:
     """The estimate in one screen."""
     crit = ", ".join(f"{k} {v:.3g}" for k, v in e["dt_criteria"].items())
@@ -276,7 +266,8 @@ def format_estimate(e: dict) -> str:
         f"  time step       {e['dt']:.4g} ({how}; criteria: {crit})",
         f"  steps           {e['steps']:,}{'' if e['steps_exact'] else ' (about)'}",
         f"  particle-steps  {e['particle_steps']:.4g}",
-        f"  wall time       ~{_secs(e['seconds'])} = start-up {e['startup_seconds']:.1f} s + "
+        f"  wall time       ~{duration_text(e['seconds'])} = start-up "
+        f"{e['startup_seconds']:.1f} s + "
         f"{e['particle_steps']:.3g} at {e['rate'] / 1e6:.3g} M particle-steps/s "
         f"({e['rate_source']})",
     ]
@@ -304,7 +295,7 @@ def format_estimate(e: dict) -> str:
                 continue
             lines.append(f"  target {e['target']:g} {mark} {c['variant']}: resolution "
                          f"{c['resolution']}, {c['particles']:,} particles, predicted error "
-                         f"{c['predicted_error']:.3g}, ~{_secs(c['seconds'])}"
+                         f"{c['predicted_error']:.3g}, ~{duration_text(c['seconds'])}"
                          f"{' (extrapolated)' if c['extrapolated'] else ''}")
     return "\n".join(lines)
 

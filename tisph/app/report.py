@@ -15,7 +15,6 @@ variant, the Pareto front drawn).
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -194,7 +193,7 @@ def plot_accuracy(path: Path, rows: list[dict], models: dict[tuple, GroupModel])
 def write_accuracy(out: Path, rows: list[dict], command: str) -> dict:
     """The accuracy report of ``rows`` into ``out``; returns what accuracy.json holds."""
     from tisph.app.sweep import flat
-    from tisph.services.io.atomic import atomic_path, write_json, write_text
+    from tisph.services.io.atomic import write_csv, write_json, write_text
 
     out = Path(out)
     kept = {id(r) for r in ok_rows(rows)}
@@ -207,14 +206,7 @@ def write_accuracy(out: Path, rows: list[dict], command: str) -> dict:
     models = fit_all(rows)
     flats = [dict(flat(r), pareto=r["pareto"], steady_seconds=r["steady_seconds"],
                   total_seconds=r["total_seconds"]) for r in rows]
-    keys: list[str] = []
-    for f in flats:
-        keys += [k for k in f if k not in keys]
-    with atomic_path(out / "accuracy.csv") as tmp:
-        with open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=keys)
-            w.writeheader()
-            w.writerows(flats)
+    write_csv(out / "accuracy.csv", flats)
     write_text(out / "accuracy.md", accuracy_markdown(rows, models, command))
     data = {"command": command, "orders": orders(models), "fits": fits_table(models),
             "rows": rows}

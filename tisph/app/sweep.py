@@ -26,7 +26,6 @@ exit status, host and CPU.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -37,6 +36,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from tisph.app.costmodel import duration_text
 from tisph.app.sweepspec import Job, Spec, read_spec
 from tisph.base.errors import OutputFolderError, UserError
 
@@ -352,7 +352,7 @@ def _run(sp: Spec, out: Path, connect, threads: int, progress: bool,
                disable=not progress or not todo, dynamic_ncols=True,
                bar_format="{desc}: {n_fmt}/{total_fmt} runs |{bar}| {elapsed}{postfix}")
     left = list(todo)
-    bar.set_postfix_str(f"~{_duration(eta.left(left, workers))} left")
+    bar.set_postfix_str(f"~{duration_text(eta.left(left, workers))} left")
 
     def submit(job: Job, attempt: int, fresh: bool = False):
         task = {"run_dir": str(runs / job.run_id), "argv": job.argv(), "threads": threads,
@@ -381,7 +381,7 @@ def _run(sp: Spec, out: Path, connect, threads: int, progress: bool,
             left.remove(job)
             eta.add(job, res.get("process_seconds"))
             bar.update(1)
-            bar.set_postfix_str(f"~{_duration(eta.left(left, workers))} left")
+            bar.set_postfix_str(f"~{duration_text(eta.left(left, workers))} left")
     finally:
         bar.close()
         ordered = [rows[j.run_id] for j in sp.jobs if j.run_id in rows]
@@ -395,14 +395,6 @@ def _run(sp: Spec, out: Path, connect, threads: int, progress: bool,
 
         write_accuracy(out, ordered, command or f"python -m tisph sweep {sp.source or ''}")
     return result
-
-
-def _duration(seconds: float) -> str:
-    if seconds >= 3600:
-        return f"{seconds / 3600:.1f} h"
-    if seconds >= 60:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds:.0f} s"
 
 
 def flat(row: dict) -> dict:
@@ -419,21 +411,13 @@ def flat(row: dict) -> dict:
 def write_rows(out: Path, rows: list[dict], sp: Spec, command: str | None, started: float,
                counts: dict) -> None:
     """``sweep.json`` (the spec, the counts, the rows) and ``sweep.csv``, each atomically."""
-    from tisph.services.io.atomic import atomic_path, write_json
+    from tisph.services.io.atomic import write_csv, write_json
 
     write_json(out / "sweep.json", {
         "name": sp.name, "spec": sp.source, "spec_data": sp.data, "command": command,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(started)),
         "seconds": time.time() - started, "counts": counts, "rows": rows})
-    flats = [flat(r) for r in rows]
-    keys = list(FIELDS)
-    for f in flats:
-        keys += [k for k in f if k not in keys]
-    with atomic_path(out / "sweep.csv") as tmp:
-        with open(tmp, "w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=keys)
-            w.writeheader()
-            w.writerows(flats)
+    write_csv(out / "sweep.csv", [flat(r) for r in rows], FIELDS)
 
 
 def sweep_main(argv: list[str]) -> int:

@@ -70,6 +70,21 @@ def write_json(path, data) -> None:
             f.write("\n")
 
 
+def write_csv(path, rows: list[dict], first: tuple | list = ()) -> None:
+    """``rows`` as a CSV with a header: the columns ``first``, then every other key in the
+    order the rows first use it (a row without a key leaves its cell empty)."""
+    import csv
+
+    keys = list(first)
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=keys)
+            w.writeheader()
+            w.writerows(rows)
+
+
 def write_text(path, text: str) -> None:
     with atomic_path(path) as tmp:
         Path(tmp).write_text(text)
