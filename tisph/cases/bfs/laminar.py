@@ -100,6 +100,10 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         "reattachment_wall_shear": "x_R/h where the mean wall shear stress of the lower wall "
                                    "turns positive (the references' definition)",
         "reattachment_wall_shear_interval": "95 % half-width of its batch means",
+        "reattachment_wall_shear_stationary": "whether its averaging window is stationary (no "
+                                              "trend in the batch means, halves alike, at 5 %; "
+                                              "null: fewer than 4 batches)",
+        "reattachment_wall_shear_stationarity": "the two tests behind it",
         "reattachment_wall_shear_error": "its relative error against the reference",
         "steadiness_wall_shear": "95 % half-width of the batch x_R by wall shear over the last "
                                  "quarter, over their mean (steady: <= 1 %)",
@@ -185,6 +189,8 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
         r = wall_shear_reattachment(lx, lower, self.h_step, t0, t_steady)
         return {"reattachment_wall_shear": r["reattachment"],
                 "reattachment_wall_shear_interval": r["interval"],
+                "reattachment_wall_shear_stationary": r["stationarity"]["stationary"],
+                "reattachment_wall_shear_stationarity": r["stationarity"],
                 "reattachment_wall_shear_error": self.relative_error(r["reattachment"]),
                 "steadiness_wall_shear": r["steadiness"],
                 "steadiness_wall_shear_batches": r["batches"],

@@ -182,7 +182,9 @@ def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: flo
     that start at or after ``t_start`` (weighted by their samples); its batch-means 95 %
     half-width; every zero crossing of that mean τ_w (``crossings``, x/h); and, over the
     batches from ``t_steady`` (the last quarter of the run), the 95 % half-width of the
-    batch x_R over their mean (``steadiness``; the target of a steady flow: at most 1 %).
+    batch x_R over their mean (``steadiness``; the target of a steady flow: at most 1 %);
+    the stationarity test of the averaging window's batch x_R (``stationarity``,
+    ``services/analysis/stats.py``).
 
     ``fitted``: for each half-width w (step heights) in ``fit_half_widths``, the zero of the
     line through the mean τ_w over ±w (``x_over_h``: its offset from ``reattachment`` is the
@@ -196,8 +198,10 @@ def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: flo
     )
 
     x = np.asarray(centres, float)
+    from tisph.services.analysis.stats import stationarity
+
     out = {"reattachment": None, "interval": None, "crossings": [], "steadiness": None,
-           "batches": [], "fitted": []}
+           "batches": [], "fitted": [], "stationarity": stationarity([])}
     mean = _mean_tau(batches, t_start)
     if mean is None:
         return out
@@ -222,6 +226,7 @@ def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: flo
     ci, vals = interval(use)
     if ci is not None:
         out["interval"] = float(ci["half_width"])
+    out["stationarity"] = stationarity(vals.tolist())  # of the averaging window
     if t_steady is None:
         return out
     last = [b for b in use if b["t0"] >= t_steady - 1e-9]
