@@ -91,7 +91,10 @@ def _wendland(q: np.ndarray) -> np.ndarray:
 def shepard(src_x: np.ndarray, src_volume: np.ndarray, values: dict, h: float,
             dst_x: np.ndarray, lo, hi, periodic) -> tuple[dict, np.ndarray]:
     """The Shepard interpolation above of each array in ``values`` (per source particle) at
-    ``dst_x``; and the mask of targets that had a source within 2h. Periodic axes wrap."""
+    ``dst_x``; and the mask of targets that had a source within 2h. Periodic axes wrap.
+    The pairs come from one sparse distance matrix and the sums are one sparse product,
+    with no loop over the particles."""
+    from scipy.sparse import coo_matrix
     from scipy.spatial import cKDTree
 
     lo = np.asarray(lo, float)
@@ -101,23 +104,19 @@ def shepard(src_x: np.ndarray, src_volume: np.ndarray, values: dict, h: float,
     # larger than the domain, so that nothing wraps across them
     box = np.where(periodic, span, 4.0 * span.max() + 8.0 * h)
     shift = lambda x: np.mod(x - lo, box)  # noqa: E731
-    tree = cKDTree(shift(src_x), boxsize=box)
-    pairs = tree.query_ball_point(shift(dst_x), r=2.0 * h)
-    out = {k: np.zeros((len(dst_x),) + np.shape(v)[1:]) for k, v in values.items()}
-    found = np.zeros(len(dst_x), bool)
-    for a, nb in enumerate(pairs):
-        if not nb:
-            continue
-        nb = np.asarray(nb)
-        d = dst_x[a] - src_x[nb]
-        d -= np.where(periodic, span, 0.0) * np.round(d / np.where(periodic, span, np.inf))
-        w = _wendland(np.linalg.norm(d, axis=1) / h) * src_volume[nb]
-        sw = w.sum()
-        if sw <= 0.0:
-            continue
-        found[a] = True
-        for k, v in values.items():
-            out[k][a] = np.tensordot(w, v[nb], axes=(0, 0)) / sw
+    # every (target, source) pair within 2h, at once: distances with the periodic wrap
+    near = cKDTree(shift(dst_x), boxsize=box).sparse_distance_matrix(
+        cKDTree(shift(src_x), boxsize=box), 2.0 * h, output_type="coo_matrix")
+    w = coo_matrix((_wendland(near.data / h) * src_volume[near.col], (near.row, near.col)),
+                   shape=(len(dst_x), len(src_x))).tocsr()
+    sw = np.asarray(w.sum(axis=1)).ravel()
+    found = sw > 0.0
+    inv = np.divide(1.0, sw, out=np.zeros_like(sw), where=found)
+    out = {}
+    for k, v in values.items():
+        v = np.asarray(v, float)
+        flat = (w @ v.reshape(len(v), -1)) * inv[:, None]
+        out[k] = flat.reshape((len(dst_x),) + v.shape[1:])
     return out, found
 
 

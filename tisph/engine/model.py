@@ -168,6 +168,9 @@ class Model:
         self.interaction = FusedInteraction(self, dterms, fterms, pterms, gterms)
         # whether the movers after the drift fold their displacements into the list's test
         self.tracked = all(p.tracks_displacement for p in self.stage_passes["post_drift"])
+        # the effects that move particles after the drift: the ones asked for a bound
+        self.movers = [e for e in self.effects
+                       if any(p.stage == "post_drift" for p in e.passes())]
         self.dt = None
         self.reductions = {}
         self.primed = False
@@ -200,7 +203,7 @@ class Model:
             return None
         r = self.reductions
         bound = dt * (r["v_max"] + 0.5 * dt * r["a_max"])
-        for e in self.effects:
+        for e in self.movers:
             bound = e.displacement_bound(self.host, dt, bound)
             if bound is None:
                 return None

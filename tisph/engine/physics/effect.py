@@ -124,9 +124,10 @@ class Effect:
         """The most any particle can move in the next step, of length ``dt``, once this
         effect's passes have run, given ``moved``, the bound before them (the drift's, and
         the effects' before this one), from the scalars fetched at the end of this step.
-        ``moved`` for an effect that moves no particle (the default); None when it cannot
-        say, and the neighbour list is then checked on the device state every step."""
-        return None if any(p.stage == "post_drift" for p in self.passes()) else moved
+        Asked only of an effect with a ``post_drift`` pass (the model lists them once);
+        None, the default, when it cannot say: the neighbour list is then checked on the
+        device state every step."""
+        return None
 
     def diagnostics(self) -> dict:
         """Figures of the finished run that a scene reports in its metrics (the wall

@@ -59,6 +59,7 @@ class StepReductions:
         for k, name in enumerate(("v_max", "a_max", "nu_t_max")):
             self.host.watch(f"step.{name}", self.red, k)
         self._launches: list[Pass] | None = None  # the step's launches, fixed at first use
+        self._rate_list: list[Pass] | None = None  # ``rate_passes``, built once
 
     @ti.kernel
     def _reduce(self):
@@ -87,6 +88,13 @@ class StepReductions:
     # (--explain) lists them, the throughput benchmark times them one by one
     def step_passes(self, model) -> list[Pass]:  # pragma: no cover - abstract
         raise NotImplementedError
+
+    def rate_passes_once(self, model) -> list[Pass]:
+        """``rate_passes``, built once: a pass that declares only its body holds its own
+        launch, so a list built anew at every call would compile its kernels again."""
+        if self._rate_list is None:
+            self._rate_list = self.rate_passes(model)
+        return self._rate_list
 
     def finish_step(self, dt: float) -> None:
         """Bookkeeping after the passes of a step (not a pass: it touches no particle)."""
@@ -219,7 +227,7 @@ class KickDriftKick(StepReductions):
                 + sp["post_rates"])
 
     def compute_rates(self, model, dt: float) -> None:
-        for p in self.rate_passes(model):
+        for p in self.rate_passes_once(model):
             p.run(model, dt)
 
     def prime(self, model) -> None:
@@ -245,7 +253,7 @@ class KickDriftKick(StepReductions):
                         lambda m, dt: m.nbrs.update(tracked=tracked),
                         "rebuild Verlet list (and reorder by cell) when it may miss a pair "
                         "within the support (fields/neighbours.py)")]
-                + self.rate_passes(model)
+                + self.rate_passes_once(model)
                 + [Pass("closing_kick", "step", None, closing,
                         body=self._closing_kick)]
                 + model.stage_passes["post_step"])

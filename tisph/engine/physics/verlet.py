@@ -117,7 +117,7 @@ class LeapfrogVerlet(StepReductions):
                      body=model.interaction.combined_body)] + model.stage_passes["post_rates"]
 
     def _rates(self, model) -> None:
-        for p in self.rate_passes(model):
+        for p in self.rate_passes_once(model):
             p.run(model, 0.0)
 
     def _fuse(self, model) -> None:
@@ -155,7 +155,7 @@ class LeapfrogVerlet(StepReductions):
                 + [Pass("neighbour_update", "step", lambda m, dt: m.nbrs.update(tracked=tracked),
                         "rebuild Verlet list (and reorder by cell) when it may miss a pair "
                         "within the support (fields/neighbours.py)")]
-                + sp["pre_rates"] + self.rate_passes(model) + sp["post_step"])
+                + sp["pre_rates"] + self.rate_passes_once(model) + sp["post_step"])
 
     def finish_step(self, dt: float) -> None:
         self.dt_prev = dt
