@@ -99,10 +99,12 @@ class LaminarBackwardFacingStep(BackwardFacingStep):
                                 "grid rows nearest 0.05, 0.1 and 0.2 h above the lower wall",
         "reattachment_wall_shear": "x_R/h where the mean wall shear stress of the lower wall "
                                    "turns positive (the references' definition)",
-        "reattachment_wall_shear_interval": "95 % half-width of its batch means",
+        "reattachment_wall_shear_interval": "95 % half-width of its batch means, with their "
+                                            "serial correlation",
         "reattachment_wall_shear_stationary": "whether its averaging window is stationary (no "
-                                              "trend in the batch means, halves alike, at 5 %; "
-                                              "null: fewer than 4 batches)",
+                                              "trend in the batch means, halves alike, "
+                                              "each at 2.5 %, with their serial "
+                                              "correlation; null: fewer than 4 batches)",
         "reattachment_wall_shear_stationarity": "the two tests behind it",
         "reattachment_wall_shear_error": "its relative error against the reference",
         "steadiness_wall_shear": "95 % half-width of the batch x_R by wall shear over the last "

@@ -63,7 +63,8 @@ STEP_PARAMETERS = {
 #: what each metric of the step's summary means
 STEP_METRICS = {
     "reattachment_length": "mean reattachment length x_R/h (mean u = 0 on the lower wall)",
-    "reattachment_interval": "95 % confidence half-width from batch means (x/h)",
+    "reattachment_interval": "95 % confidence half-width from the batch means, counted as "
+                             "the independent batches their serial correlation leaves (x/h)",
     "instantaneous_reattachment": "min/mean/max of the instantaneous x_R/h",
     "separation_points": "separation/reattachment points per wall (x/h)",
     "density_variation": "max |rho/rho0 - 1| over the fluid (paper requires < 1 %)",
@@ -78,12 +79,15 @@ STEP_METRICS = {
     "averaging_window": "[start, end] of the mean field's averaging (sim time)",
     "samples": "mean-field samples averaged",
     "reattachment_batches": "x_R/h of each batch mean (their interval above)",
+    "reattachment_effective_batches": "the independent batches the batch means amount to, "
+                                      "K (1 - phi)/(1 + phi) for lag-1 correlation phi",
     "reattachment_length_stationary": "whether the averaging window is stationary: its batch "
-                               "means neither trend nor differ between halves at 5 % "
-                               "(null: fewer than 4 batches); a mean that is not is no "
-                               "result yet",
+                               "means neither trend nor differ between halves (each at "
+                               "2.5 %, with their serial correlation; null: fewer than 4 "
+                               "batches); a mean that is not is no result yet",
     "reattachment_length_stationarity": "the two tests behind it: drift across the window, "
-                                 "trend_p, halves_difference, halves_p",
+                                 "trend_p, halves_difference, halves_p, lag1, "
+                                 "effective_batches",
     "mass_in": "particles (of one mass) that entered through the inflow over the run",
     "mass_out": "particles that left through the outflow over the run",
     "profile_stations": "x/h of the profiles in profiles.csv (with a run folder)",

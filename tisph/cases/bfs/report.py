@@ -39,13 +39,12 @@ def analyse(mean: dict, h: float, batches: list | None, rows_t, rows, xs, run_di
         write_profiles_csv,
     )
     from tisph.cases.bfs.reattachment import (
-        batch_means_interval,
         instantaneous_reattachment,
         mean_reattachment_length,
         separation_points,
     )
     from tisph.cases.bfs.streamlines import plot_streamlines
-    from tisph.services.analysis.stats import stationarity
+    from tisph.services.analysis.stats import correlated_mean_interval, stationarity
 
     run_dir = Path(run_dir) if run_dir is not None else None
     xr = mean_reattachment_length(mean["xs"], mean["ys"], mean["u_mean"], mean["fluid"], h)
@@ -60,9 +59,13 @@ def analyse(mean: dict, h: float, batches: list | None, rows_t, rows, xs, run_di
                 for b in batches]
         vals = [v for v in vals if np.isfinite(v)]
         if len(vals) >= 3:
-            ci = batch_means_interval(np.asarray(vals), n_batches=len(vals))
+            # the batches (batch_span) are shorter than the bubble's wander: their means are
+            # correlated, and the interval counts them as the independent batches they
+            # amount to (services/analysis/stats.correlated_mean_interval)
+            ci = correlated_mean_interval(np.asarray(vals))
             out["reattachment_interval"] = float(ci["half_width"])
             out["reattachment_batches"] = vals
+            out["reattachment_effective_batches"] = float(ci["effective_batches"])
             # a mean is a result only if its window is stationary: its batch means neither
             # trend nor differ between halves (services/analysis/stats.py)
             st = stationarity(vals)

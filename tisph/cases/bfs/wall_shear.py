@@ -179,8 +179,9 @@ def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: flo
     """The lower wall's primary reattachment x_R/h where the mean τ_w turns positive (the
     detection of :func:`~tisph.cases.bfs.reattachment.instantaneous_reattachment`: the end of
     the longest reversed run that starts near the step), from the batch means ``batches``
-    that start at or after ``t_start`` (weighted by their samples); its batch-means 95 %
-    half-width; every zero crossing of that mean τ_w (``crossings``, x/h); and, over the
+    that start at or after ``t_start`` (weighted by their samples); its 95 % half-width from
+    the batch x_R with their serial correlation (``correlated_mean_interval``);
+    every zero crossing of that mean τ_w (``crossings``, x/h); and, over the
     batches from ``t_steady`` (the last quarter of the run), the 95 % half-width of the
     batch x_R over their mean (``steadiness``; the target of a steady flow: at most 1 %);
     the stationarity test of the averaging window's batch x_R (``stationarity``,
@@ -198,7 +199,7 @@ def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: flo
     )
 
     x = np.asarray(centres, float)
-    from tisph.services.analysis.stats import stationarity
+    from tisph.services.analysis.stats import correlated_mean_interval, stationarity
 
     out = {"reattachment": None, "interval": None, "crossings": [], "steadiness": None,
            "batches": [], "fitted": [], "stationarity": stationarity([])}
@@ -216,14 +217,19 @@ def wall_shear_reattachment(centres, batches: list[dict], h: float, t_start: flo
             return xr
         return fitted_zero(x, tau, xr * h, w * h) / h
 
-    def interval(sel, w=None):
+    def interval(sel, w=None, correlated=False):
         vals = np.array([locate(b["tau"], w) for b in sel])
         vals = vals[np.isfinite(vals)]
         if len(vals) < 3:
             return None, vals
+        if correlated:
+            return correlated_mean_interval(vals), vals
         return batch_means_interval(vals, n_batches=len(vals)), vals
 
-    ci, vals = interval(use)
+    # the mean's interval counts correlated batches as the independent ones they amount to
+    # (services/analysis/stats.correlated_mean_interval); the steadiness measure below keeps
+    # the plain batch-means half-width of the last quarter's batches
+    ci, vals = interval(use, correlated=True)
     if ci is not None:
         out["interval"] = float(ci["half_width"])
     out["stationarity"] = stationarity(vals.tolist())  # of the averaging window

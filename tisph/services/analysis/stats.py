@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-__all__ = ["batch_means_interval", "mser_truncation", "stationarity", "statistically_steady"]
+__all__ = ["batch_means_interval", "correlated_mean_interval", "lag1_correlation",
+           "mser_truncation", "stationarity", "statistically_steady"]
 
 #: significance level of the stationarity tests (a stationary window fails one by chance this
 #: often)
@@ -204,26 +205,104 @@ def batch_means_interval(series, n_batches: int = 10, confidence: float = 0.95) 
     }
 
 
+def lag1_correlation(values, detrend: bool = False) -> float:
+    """Lag-1 autocorrelation of a short series of batch means, corrected for its small-sample
+    bias and floored at 0.
+
+    The estimate r = Σ e_k e_{k+1} / Σ e_k² of the deviations e_k (from the mean, or with
+    ``detrend`` from the least-squares line) is biased low for an AR(1) series of K values:
+    E r ≈ φ − (1 + 3φ)/K (Marriott & Pope 1954, "Bias in the estimation of autocorrelations",
+    Biometrika 41:390; Kendall 1954). Inverting it gives φ̂ = (K r + 1)/(K − 3). The result is
+    clipped to [0, 0.99]: a negative φ̂ (batch means alternating) would narrow an interval,
+    and no correction is made in that direction. With fewer than 5 values there is nothing
+    to estimate, and 0 is returned.
+    """
+    m = np.asarray(values, dtype=float).ravel()
+    m = m[np.isfinite(m)]
+    k = m.size
+    if k < 5:
+        return 0.0
+    if detrend:
+        idx = np.arange(k, dtype=float) - 0.5 * (k - 1)
+        e = m - m.mean() - idx * float((idx * (m - m.mean())).sum() / (idx * idx).sum())
+    else:
+        e = m - m.mean()
+    ss = float((e * e).sum())
+    if ss == 0.0:
+        return 0.0
+    r = float((e[:-1] * e[1:]).sum()) / ss
+    return float(min(max((k * r + 1.0) / (k - 3.0), 0.0), 0.99))
+
+
+def correlated_mean_interval(batch_means, confidence: float = 0.95) -> dict:
+    """Confidence interval of the mean of consecutive batch means that may be serially
+    correlated (batches shorter than the metric's correlation time, such as the step's
+    2-unit batches of a reattachment point that wanders over tens of time units).
+
+    The batch means are modelled as an AR(1) series with lag-1 correlation φ
+    (:func:`lag1_correlation`, bias-corrected). The variance of the mean of K such values is
+    s²/K · (1 + φ)/(1 − φ) for K ≫ 1, so they carry as much information as
+    K_e = K (1 − φ)/(1 + φ) independent ones (the effective sample size; Bayley & Hammersley
+    1946; Santer et al. 2000, J. Geophys. Res. 105:7337, eq. 6). The half-width is
+    ``t_{(1+confidence)/2, K_e − 1} · s / sqrt(K_e)``, s the sample standard deviation of the
+    batch means. With φ = 0 it is the plain batch-means interval of
+    :func:`batch_means_interval`.
+
+    Returns the keys of :func:`batch_means_interval` (of the batch means as batches of one)
+    plus ``lag1`` (φ) and ``effective_batches`` (K_e). Needs at least 2 finite values.
+    """
+    from scipy import stats as sps
+
+    m = np.asarray(batch_means, dtype=float).ravel()
+    n_nan = int((~np.isfinite(m)).sum())
+    m = m[np.isfinite(m)]
+    k = m.size
+    if k < 2:
+        raise ValueError(f"{k} finite batch means: at least 2 are needed for an interval")
+    if not 0 < confidence < 1:
+        raise ValueError("confidence must lie in (0, 1)")
+    phi = lag1_correlation(m)
+    k_e = k * (1.0 - phi) / (1.0 + phi)
+    s = float(np.std(m, ddof=1))
+    t = float(sps.t.ppf(0.5 * (1.0 + confidence), max(k_e - 1.0, 1.0)))
+    half = t * s / math.sqrt(k_e)
+    mean = float(m.mean())
+    return {"mean": mean, "half_width": half, "low": mean - half, "high": mean + half,
+            "confidence": float(confidence), "n_batches": int(k), "batch_size": 1,
+            "n_samples": int(k), "n_nan": n_nan, "min": float(m.min()), "max": float(m.max()),
+            "batch_means": m.tolist(), "lag1": phi, "effective_batches": float(k_e)}
+
+
 def stationarity(batch_means, significance: float = SIGNIFICANCE) -> dict:
     """Is a time-averaged metric stationary over its window? Two tests on its batch means
-    m_0 .. m_{K-1} (consecutive, equally long batches of the window, as for its interval):
+    m_0 .. m_{K-1} (consecutive, equally long batches of the window, as for its interval),
+    each at ``significance``/2, so that a stationary window fails either by chance at most
+    ``significance`` of the time (Bonferroni):
 
     * **trend**: the least-squares slope b of m_k against k, with its standard error
-      s_b = s_r / sqrt(Σ (k − k̄)²) (s_r the residual standard deviation, K − 2 degrees of
-      freedom); t = b / s_b against Student's t, two-sided;
+      s_b = s_r / sqrt(Σ (k − k̄)²) (s_r the residual standard deviation); t = b / s_b
+      against Student's t, two-sided;
     * **halves**: the mean of the first ⌊K/2⌋ batch means against that of the last ⌊K/2⌋
       (Welch's t-test, unequal variances).
 
-    The window is stationary when neither test rejects at ``significance`` (5 % by default):
-    a drift of the mean over the window, such as a transient still dying out, makes the
-    batch means trend and the halves differ. Like the batch-means interval
-    (:func:`batch_means_interval`) the tests take the batch means as independent, valid when
-    the batches are much longer than the metric's correlation time. With fewer than 4 batch
-    means nothing can be judged (``stationary`` None).
+    A drift of the mean over the window, such as a transient still dying out, makes the batch
+    means trend and the halves differ.
+
+    **Serial correlation.** Batch means that are shorter than the metric's correlation time
+    are correlated, and tests that take them as independent reject a stationary window far
+    more often than stated: for AR(1) batch means with φ = 0.7, K = 25, the uncorrected pair
+    of tests fails 45 % of stationary windows. So both tests use the effective sample size
+    (Santer et al. 2000, J. Geophys. Res. 105:7337, eqs. 3-6): with φ the bias-corrected lag-1
+    correlation of the trend's residuals (:func:`lag1_correlation`), the variances are
+    multiplied by (1 + φ)/(1 − φ) and the degrees of freedom use K_e = K (1 − φ)/(1 + φ)
+    (K_e − 2 for the slope, K_e/2 − 1 per half for Welch, floored at 2 and 1: a window
+    of fewer effective batches is still judged, on the widened variances, and reports its
+    K_e). With fewer than 4 batch means nothing is judged (``stationary`` None).
 
     Returns a dict: ``stationary`` (True / False / None), ``drift`` (b·(K − 1), the change of
     the mean across the window the trend implies), ``trend_p``, ``halves_difference`` (last
-    half minus first), ``halves_p``, ``batches`` (K), ``significance`` and ``test`` (one line).
+    half minus first), ``halves_p``, ``batches`` (K), ``lag1`` (φ), ``effective_batches``
+    (K_e), ``significance`` and ``test`` (one line).
     """
     from scipy import stats as sps
 
@@ -232,28 +311,38 @@ def stationarity(batch_means, significance: float = SIGNIFICANCE) -> dict:
     k = m.size
     out = {"stationary": None, "batches": int(k), "significance": float(significance),
            "test": (f"trend of the batch means (t-test on the slope) and first against "
-                    f"second half (Welch), each two-sided at {significance:g}")}
+                    f"second half (Welch), each two-sided at {significance / 2:g}, with the "
+                    f"effective number of batches of their lag-1 correlation")}
     if k < 4:
         out["reason"] = f"{k} batch means: at least 4 are needed to judge"
         return out
+    phi = lag1_correlation(m, detrend=True)
+    inflation = (1.0 + phi) / (1.0 - phi)
+    k_e = k / inflation
+    out.update(lag1=phi, effective_batches=float(k_e))
+    alpha = 0.5 * significance
     idx = np.arange(k, dtype=float)
     dk = idx - idx.mean()
     slope = float((dk * (m - m.mean())).sum() / (dk * dk).sum())
     resid = m - m.mean() - slope * dk
-    s_r = float(np.sqrt((resid * resid).sum() / (k - 2)))
+    s_r = float(np.sqrt((resid * resid).sum() / (k - 2) * inflation))
     if s_r == 0.0:
         trend_p = 1.0 if slope == 0.0 else 0.0
     else:
         t = slope / (s_r / math.sqrt(float((dk * dk).sum())))
-        trend_p = float(2.0 * sps.t.sf(abs(t), k - 2))
+        trend_p = float(2.0 * sps.t.sf(abs(t), max(k_e - 2.0, 2.0)))
     half = k // 2
     a, b = m[:half], m[k - half:]
     diff = float(b.mean() - a.mean())
-    if np.std(a, ddof=1) == 0.0 and np.std(b, ddof=1) == 0.0:
+    va = float(np.var(a, ddof=1)) / half * inflation
+    vb = float(np.var(b, ddof=1)) / half * inflation
+    if va + vb == 0.0:
         halves_p = 1.0 if diff == 0.0 else 0.0
     else:
-        halves_p = float(sps.ttest_ind(a, b, equal_var=False).pvalue)
-    out.update(stationary=bool(trend_p > significance and halves_p > significance),
+        dof_half = max(half / inflation - 1.0, 1.0)
+        dof = (va + vb) ** 2 / ((va * va + vb * vb) / dof_half)
+        halves_p = float(2.0 * sps.t.sf(abs(diff) / math.sqrt(va + vb), dof))
+    out.update(stationary=bool(trend_p > alpha and halves_p > alpha),
                drift=slope * (k - 1), trend_p=trend_p, halves_difference=diff,
                halves_p=halves_p)
     return out
