@@ -144,6 +144,58 @@ def test_tank_and_channel_walls():
         geo.walls_around(geo.Ball([0, 0], 1.0), dx, nl, open=["+y"])
 
 
+def test_square_corners_fill_the_frame():
+    """corners="square": the whole frame of the box grown by the layers. 2D, a 6 × 5-cell
+    box, 3 layers: (6 + 6)(5 + 6) − 6·5 = 102 nodes, the round rule's 2·3·(6 + 5) + 4·8 = 98
+    (a 3 × 3 corner block keeps 8 nodes, (i + ½)² + (j + ½)² < 9 but for i = j = 2) plus the
+    4 outermost corner nodes, whose depth is 2.5 √2 dx (> 3 dx) and normal (1, 1)/√2. 3D,
+    a 6 × 5 × 4-cell box, 2 layers: 10·9·8 − 6·5·4 = 600. An open-top tank of 10 × 7 cells,
+    3 layers: (10 + 6)(7 + 3) − 10·7 = 90. Other shapes or corner names are refused."""
+    dx = 0.1
+    box = geo.Box([0.0, 0.0], [0.6, 0.5])
+    w = geo.walls_around(box, dx, 3, corners="square")
+    assert len(w) == 102 and len(geo.walls_around(box, dx, 3)) == 98
+    far = np.all(w.x < -0.2, axis=1)
+    np.testing.assert_allclose(w.x[far], [[-0.25, -0.25]])
+    np.testing.assert_allclose(w.depth[far], [2.5 * math.sqrt(2) * dx])
+    np.testing.assert_allclose(w.normal[far], [[math.sqrt(0.5), math.sqrt(0.5)]])
+    assert not np.any(box.inside(w.x))
+    box3 = geo.Box([0.0, 0.0, 0.0], [0.6, 0.5, 0.4])
+    assert len(geo.walls_around(box3, dx, 2, corners="square")) == 600
+    tank = geo.tank_walls(geo.Box([0.0, 0.0], [1.0, 0.7]), dx, 3, corners="square")
+    assert len(tank) == 90 and np.all(tank.x[:, 1] < 0.7)
+    with pytest.raises(ValueError, match="Box only"):
+        geo.walls_around(geo.Ball([0.0, 0.0], 1.0), dx, 3, corners="square")
+    with pytest.raises(ValueError, match="round' or 'square"):
+        geo.walls_around(box, dx, 3, corners="bevel")
+
+
+def test_grid_chooses_from_the_given_nodes():
+    """``grid``: the fills and walls choose from the nodes a case gives, keeping their
+    floats and order. :func:`lattice` of [−0.3, 1.3)² at dx = 0.1 has 16² = 256 nodes
+    (np.arange rows, within an ulp of :func:`nodes`, not equal); the unit square takes
+    10² = 100 of them, the first being node (3, 3), index 3·16 + 3 = 51 of the x-major
+    lattice, at (0.05, 0.05); its square frame the other 256 − 100 = 156, the first the
+    lattice's first, (−0.25, −0.25). The nodes of one plate, lattice([0, −0.3], [1, 0]),
+    give channel_walls that plate alone: 10 × 3 = 30 nodes, normals +y, depths (k + ½) dx."""
+    dx = 0.1
+    g = geo.lattice([-0.3, -0.3], [1.3, 1.3], dx)
+    box = geo.Box([0.0, 0.0], [1.0, 1.0])
+    x = geo.fill(box, dx, grid=g)
+    assert len(g) == 256 and len(x) == 100
+    assert np.array_equal(x, g[box.inside(g)]) and np.array_equal(x[0], g[51])
+    np.testing.assert_allclose(x[0], [0.05, 0.05])
+    w = geo.walls_around(box, dx, 3, corners="square", grid=g)
+    assert len(w) == 156 and np.array_equal(w.x, g[~box.inside(g)])
+    plate = geo.lattice([0.0, -0.3], [1.0, 0.0], dx)
+    c = geo.channel_walls(box, dx, 3, grid=plate)
+    assert len(c) == 30 and np.array_equal(c.x, plate)
+    np.testing.assert_allclose(c.normal, [[0.0, 1.0]] * 30)
+    np.testing.assert_allclose(np.unique(np.round(c.depth / dx, 9)), [0.5, 1.5, 2.5])
+    with pytest.raises(ValueError, match="candidate nodes"):
+        geo.fill(box, dx, grid=np.zeros((4, 3)))
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_ball_obstacle_walls_are_analytic(dim):
     """A circular (spherical) obstacle: its wall nodes are exactly the nodes with

@@ -1,17 +1,22 @@
 """Lattice fills, wall layers and their assembly into the particle arrays a scene builds.
 
-All particles of a case are nodes origin + (k + ½) dx of one square (cubic) lattice — the
-nodes :func:`tisph.cases.base.lattice` makes for a box whose corner is on the lattice, each
+All particles of a case are nodes origin + (k + ½) dx of one square (cubic) lattice, each
 coordinate computed from its integer index so that every group gets the same floats — so
 that a fill, the walls around it and the walls of an obstacle meet without gaps or overlaps,
-and every particle starts with the volume dx^d. A wall particle carries the two quantities
-wall functions and the generalised wall need (the ``wall_normal`` and ``wall_depth`` fields of
-``engine/physics/wall_function.py``, the convention of ``cases/bfs/scene.py``): its depth, the
-distance to the nearest point of the fluid region's boundary, and its normal, the unit vector from
-the particle to that point (out of the wall, into the fluid). A wall is made of the solid nodes
-whose depth is less than ``layers`` dx: with layers ≥ 2h/dx (the scenes' rule) every fluid
-particle near a flat wall sees a full kernel support of fluid and wall particles, as the
-generalised wall needs (Adami, Hu & Adams 2012).
+and every particle starts with the volume dx^d. A case may instead hand every helper the
+nodes to choose from (``grid``): the built-in scenes pass their own
+:func:`~tisph.services.geometry.arrays.lattice` (``np.arange`` rows, the same nodes to within
+an ulp), so that their particles keep the floats they have always had. A wall particle carries
+the two quantities wall functions and the generalised wall need (the ``wall_normal`` and
+``wall_depth`` fields of ``engine/physics/wall_function.py``, the convention of
+``cases/bfs/``): its depth, the distance to the nearest point of the fluid region's boundary,
+and its normal, the unit vector from the particle to that point (out of the wall, into the
+fluid). A wall is made of the solid nodes whose depth is less than ``layers`` dx (round
+corners), or, around a box, of the solid nodes within ``layers`` dx of it along every axis
+(square corners: the full frame a lattice tank is usually given; the corner blocks' depths
+then reach √d layers). With layers ≥ 2h/dx (the scenes' rule) every fluid particle near a flat
+wall sees a full kernel support of fluid and wall particles, as the generalised wall needs
+(Adami, Hu & Adams 2012).
 """
 
 from __future__ import annotations
@@ -43,10 +48,22 @@ def nodes(lo, hi, dx: float, origin=None) -> np.ndarray:
     return np.stack([g.ravel() for g in grids], axis=1)
 
 
-def fill(shape: Shape, dx: float, minus: Sequence[Shape] = (), origin=None) -> np.ndarray:
+def _grid(grid, dim: int) -> np.ndarray:
+    """The candidate nodes a case gave, checked: an (n, dim) float array."""
+    g = np.asarray(grid, dtype=np.float64)
+    if g.ndim != 2 or g.shape[1] != dim:
+        raise ValueError(f"grid: give the candidate nodes as an (n, {dim}) array, "
+                         f"got shape {g.shape}")
+    return g
+
+
+def fill(shape: Shape, dx: float, minus: Sequence[Shape] = (), origin=None,
+         grid=None) -> np.ndarray:
     """The lattice nodes inside ``shape`` and inside none of ``minus`` (obstacles, other
-    phases), shape (n, dim): the fluid of a box, a polygon or a closed mesh."""
-    x = nodes(*shape.bounds(), dx, origin)
+    phases), shape (n, dim): the fluid of a box, a polygon or a closed mesh. ``grid``: the
+    nodes to choose from, in their order (a case's own lattice), instead of the lattice
+    nodes of the shape's bounds."""
+    x = nodes(*shape.bounds(), dx, origin) if grid is None else _grid(grid, shape.dim)
     x = x[shape.inside(x)]
     for m in minus:
         if m.dim != shape.dim:
@@ -74,25 +91,40 @@ def _check_layers(layers: int) -> int:
     return int(layers)
 
 
-def _band(x: np.ndarray, shape: Shape, width: float, solid_inside: bool) -> Walls:
-    """The nodes x on the solid side of ``shape``'s boundary within ``width`` of it."""
+def _band(x: np.ndarray, shape: Shape, width: float, solid_inside: bool,
+          square: bool = False) -> Walls:
+    """The nodes x on the solid side of ``shape``'s boundary within ``width`` of it: by
+    their distance to it, or (``square``, a box's outside) along every axis."""
     ins = shape.inside(x)
     x = x[ins] if solid_inside else x[~ins]
-    x = x[shape.near_boundary(x, width)]
+    if square:  # the box's frame: the largest per-axis gap to the box below width
+        gap = np.maximum(np.maximum(shape.lo - x, x - shape.hi), 0.0)
+        x = x[np.max(gap, axis=1, initial=0.0) < width]
+    else:
+        x = x[shape.near_boundary(x, width)]
     q = shape.nearest(x)
-    d = np.linalg.norm(q - x, axis=1)
-    keep = (d < width) & (d > 0)
+    # np.hypot rather than the root of the summed squares: it cannot overflow or underflow
+    # (the depths the built-in step's walls have always had)
+    d = np.hypot.reduce(q - x, axis=1)
+    keep = (d > 0) if square else (d < width) & (d > 0)
     x, q, d = x[keep], q[keep], d[keep]
     return Walls(x, (q - x) / d[:, None], d)
 
 
 def walls_around(shape: Shape, dx: float, layers: int, open: Sequence[str] = (),
-                 origin=None) -> Walls:
+                 origin=None, corners: str = "round", grid=None) -> Walls:
     """``layers`` of wall particles outside ``shape`` (a container: a box, a polygon, a closed
     mesh). A box may leave faces ``open`` ("-x", "+x", "-y", "+y", "-z", "+z"): the wall
     then stops at that face's plane (an open-top tank) or, with both faces of an axis open,
-    spans the box along it (the plates of a channel periodic on that axis)."""
+    spans the box along it (the plates of a channel periodic on that axis). ``corners``:
+    "round" keeps the nodes closer than ``layers`` dx to the shape; "square" (a box only)
+    keeps its whole frame, the nodes within ``layers`` dx of it along every axis, corner
+    blocks full. ``grid``: the nodes to choose from, in their order (a case's own lattice)."""
     width = _check_layers(layers) * dx
+    if corners not in ("round", "square"):
+        raise ValueError(f"walls_around: corners must be 'round' or 'square', got {corners!r}")
+    if corners == "square" and not isinstance(shape, Box):
+        raise ValueError("walls_around: square corners are for a Box only")
     lo, hi = shape.bounds()
     lo, hi = lo - width, hi + width
     if open:
@@ -107,33 +139,39 @@ def walls_around(shape: Shape, dx: float, layers: int, open: Sequence[str] = (),
                 lo[axis] = shape.lo[axis]
             else:
                 hi[axis] = shape.hi[axis]
-    x = nodes(lo, hi, dx, origin)
+    x = nodes(lo, hi, dx, origin) if grid is None else _grid(grid, shape.dim)
     if open:  # the lattice rounds out to whole cells: trim to the open faces' planes
         x = x[np.all((x >= lo) & (x < hi), axis=1)]
-    return _band(x, shape, width, solid_inside=False)
+    return _band(x, shape, width, solid_inside=False, square=corners == "square")
 
 
-def walls_inside(shape: Shape, dx: float, layers: int, origin=None) -> Walls:
+def walls_inside(shape: Shape, dx: float, layers: int, origin=None, grid=None) -> Walls:
     """``layers`` of wall particles inside ``shape``, an obstacle in the fluid (a square or
     circular cylinder, a polygon, a closed mesh); nodes deeper than the layers are left out
-    (a hollow body: they would see no fluid). Normals point out of the obstacle."""
+    (a hollow body: they would see no fluid). Normals point out of the obstacle. ``grid``:
+    the nodes to choose from, in their order (a case's own lattice)."""
     width = _check_layers(layers) * dx
-    return _band(nodes(*shape.bounds(), dx, origin), shape, width, solid_inside=True)
+    x = nodes(*shape.bounds(), dx, origin) if grid is None else _grid(grid, shape.dim)
+    return _band(x, shape, width, solid_inside=True)
 
 
 def tank_walls(box: Box, dx: float, layers: int, up: int | None = None,
-               origin=None) -> Walls:
+               origin=None, corners: str = "round", grid=None) -> Walls:
     """Floor and side walls of an open-top tank ``box``: no wall on the high face of axis
-    ``up`` (default the last axis, y in 2D and z in 3D); the side walls rise to box.hi[up]."""
+    ``up`` (default the last axis, y in 2D and z in 3D); the side walls rise to box.hi[up].
+    ``corners`` and ``grid`` as :func:`walls_around`."""
     up = box.dim - 1 if up is None else up
-    return walls_around(box, dx, layers, open=[f"+{'xyz'[up]}"], origin=origin)
+    return walls_around(box, dx, layers, open=[f"+{'xyz'[up]}"], origin=origin,
+                        corners=corners, grid=grid)
 
 
-def channel_walls(box: Box, dx: float, layers: int, axis: int = 1, origin=None) -> Walls:
+def channel_walls(box: Box, dx: float, layers: int, axis: int = 1, origin=None,
+                  grid=None) -> Walls:
     """The two plates of a channel: walls on the faces normal to ``axis`` only (default y),
-    spanning the box along the other axes, which are then periodic."""
+    spanning the box along the other axes, which are then periodic. ``grid`` as
+    :func:`walls_around` (the nodes of one plate give that plate alone)."""
     faces = [f"{s}{'xyz'[a]}" for a in range(box.dim) if a != axis for s in "-+"]
-    return walls_around(box, dx, layers, open=faces, origin=origin)
+    return walls_around(box, dx, layers, open=faces, origin=origin, grid=grid)
 
 
 class Layout:
