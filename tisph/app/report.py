@@ -2,7 +2,9 @@
 
 :func:`pivot` and :func:`markdown_table` lay rows out as a study's table (one line per
 variant, one column per resolution or parameter value), as ``benchmarks/numerical_dissipation.py``
-does.
+does; :func:`grid_convergence` says whether a quantity converges over the resolutions of a
+variant (successive differences, the observed order through the three finest), as
+``benchmarks/bfs_table1.py`` and ``benchmarks/square_cylinder.py`` report it.
 
 :func:`write_accuracy` turns rows into the accuracy-against-cost report that ``tisph bench
 accuracy`` (and a spec with ``report = "accuracy"``) writes: ``accuracy.csv`` (the rows, the
@@ -44,6 +46,80 @@ def markdown_table(header: list[str], lines: list[list[str]]) -> list[str]:
         return "| " + " | ".join(str(c).replace("|", "/") for c in cells) + " |"
 
     return [row(header), "|" + "---|" * len(header)] + [row(cells) for cells in lines]
+
+
+#: the bracket of the observed order's search (:func:`grid_convergence`)
+ORDER_BOUND = 16.0
+
+
+def _order_ratio(p: float, x1: float, x3: float) -> float:
+    """(h1^p − h2^p)/(h2^p − h3^p) with h2 = 1, h1 = x1 > 1, h3 = x3 < 1: the ratio of
+    successive differences that f = f∞ + C h^p gives; at p = 0 its limit ln x1 / ln(1/x3)."""
+    if abs(p) < 1e-12:
+        return math.log(x1) / -math.log(x3)
+    return (x1 ** p - 1.0) / (1.0 - x3 ** p)
+
+
+def grid_convergence(spacings: list[float], values: list[float]) -> dict:
+    """Whether a quantity measured at several spacings converges: the values coarse to fine,
+    their successive differences, and through the three finest the observed order p of
+    f(h) = f∞ + C h^p and the extrapolated f∞ (the refinement ratios may differ).
+
+    With h1 > h2 > h3 and d1 = f2 − f1, d2 = f3 − f2, the law gives
+    d1/d2 = (h1^p − h2^p)/(h2^p − h3^p), which rises monotonically with p from 0 (p → −∞)
+    to ∞, through ln(h1/h2)/ln(h2/h3) at p = 0 (1 for a constant ratio, where
+    p = ln(d1/d2)/ln(h1/h2)); p is found by bisection on ±``ORDER_BOUND``. Differences of
+    opposite signs (or a zero one) fit no such law: the values oscillate, and no order is
+    given. p > 0 is a converging sequence, f∞ = f3 + d2/((h2/h3)^p − 1); p ≤ 0 one whose
+    differences do not shrink fast enough to converge.
+
+    Returns ``spacings`` and ``values`` (coarse to fine), ``differences``, ``order`` and
+    ``extrapolated`` (None where not defined) and ``reading``, a few words on it."""
+    pts = sorted(zip(spacings, values), key=lambda hv: -hv[0])
+    h = [float(a) for a, _ in pts]
+    f = [float(b) for _, b in pts]
+    d = [b - a for a, b in zip(f, f[1:])]
+    out = {"spacings": h, "values": f, "differences": d, "order": None,
+           "extrapolated": None}
+    if len(f) < 2:
+        return {**out, "reading": "one resolution"}
+    if len(f) == 2:
+        return {**out, "reading": "two resolutions: one difference, no order"}
+    (h1, h2, h3), (d1, d2) = h[-3:], d[-2:]
+    if not h1 > h2 > h3 > 0:
+        return {**out, "reading": "spacings not distinct: no order"}
+    if d1 == 0 or d2 == 0 or (d1 > 0) != (d2 > 0):
+        return {**out, "reading": "oscillating: no order"}
+    x1, x3, r = h1 / h2, h3 / h2, d1 / d2
+    lo, hi = -ORDER_BOUND, ORDER_BOUND
+    if r >= _order_ratio(hi, x1, x3):
+        return {**out, "reading": f"converging, order above {ORDER_BOUND:g}"}
+    if r <= _order_ratio(lo, x1, x3):
+        return {**out, "reading": f"not converging, order below −{ORDER_BOUND:g}"}
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _order_ratio(mid, x1, x3) < r:
+            lo = mid
+        else:
+            hi = mid
+    p = 0.5 * (lo + hi)
+    out["order"] = p
+    if p > 0:
+        out["extrapolated"] = f[-1] + d2 / ((h2 / h3) ** p - 1.0)
+        return {**out, "reading": f"converging, order {p:.2f}"}
+    return {**out, "reading": f"not converging, order {p:.2f}"}
+
+
+def convergence_cells(conv: dict, fmt: str = ".2f", labels: list | None = None) -> list[str]:
+    """A :func:`grid_convergence` result as table cells: the values coarse to fine (each
+    with its label, e.g. its particle count), the successive differences, the order, f∞
+    and the reading."""
+    vals = [format(v, fmt) + (f" ({lab})" if lab is not None else "")
+            for v, lab in zip(conv["values"], labels or [None] * len(conv["values"]))]
+    diffs = ", ".join(format(x, "+" + fmt) for x in conv["differences"]) or "–"
+    order = "–" if conv["order"] is None else f"{conv['order']:.2f}"
+    ext = "–" if conv["extrapolated"] is None else format(conv["extrapolated"], fmt)
+    return [" → ".join(vals), diffs, order, ext, conv["reading"]]
 
 
 def _finite(v) -> bool:
