@@ -1,6 +1,8 @@
-"""Table 1 of Ting et al. (2006) on the accurate scheme: the mean reattachment length at the
-paper's particle counts for three closures, each row with its cost and, in the shear layer,
-the scheme's numerical viscosity against the modelled eddy viscosity.
+"""Table 1 of Ting et al. (2006) on the accurate scheme: the mean reattachment length x_R/h
+of the turbulent backward-facing step at the paper's particle counts for four closures,
+against Kim et al.'s 7.0, each row with its cost, the stationarity of its window and, in the
+shear layer, the scheme's numerical viscosity against the modelled eddy viscosity; and per
+closure whether the particle counts converge.
 
 Closures (stated before any row ran, with their argument in ``docs/results.md``):
 - ``none``: standard SPH (no eddy viscosity, no wall function), the paper's first rows;
@@ -13,17 +15,27 @@ Closures (stated before any row ran, with their argument in ``docs/results.md``)
 The scheme (``ACCURATE``): h = 1.6 dx, particle shifting C = 2, Taylor-corrected, along the
 walls only, the inflow buffer's density following the fluid — the laminar step's scheme
 (``cases/bfs/laminar.py``) with the turbulent scene's Cleary viscosity, background pressure
-and volume relaxation. Each row is one ``python -m tisph bfs`` run into ``--runs DIR``
-(outside the repository; a killed row resumes from its checkpoint on the next call):
+and volume relaxation.
 
-    python benchmarks/bfs_table1.py --runs DIR --rows default:none default:sps default:ml
-    python benchmarks/bfs_table1.py --runs DIR --rows 40k:ml 40k:sps --t-end 30
-    python benchmarks/bfs_table1.py --runs DIR --collect
+The study is a sweep (``tisph.sweep``; ``--write-spec FILE`` writes its spec, as
+``benchmarks/specs/table1.toml`` is): per closure one warm chain over the paper's counts,
+40k cold to t = 40 (the scene's automatic averaging start), then 160k from the 40k row's end
+state and 360k from the 160k row's, each 30 more time units averaged over its last 20::
 
-``--collect`` reads every finished row in DIR (its mean field analysed again by the present
-code) and writes benchmarks/results/bfs_table1.{json,md};
-rows already in the JSON whose folder is not in DIR are kept (rows run on other days and
-machines: each row records its CPU and date, and its wall seconds are that machine's).
+    python benchmarks/bfs_table1.py --runs DIR                        # the table (CPU-days)
+    python benchmarks/bfs_table1.py --runs DIR --closures ml ke --particles 40k 160k
+    python benchmarks/bfs_table1.py --write-spec benchmarks/specs/table1.toml
+    python benchmarks/bfs_table1.py --report-only                     # Markdown from the JSON
+    python benchmarks/bfs_table1.py --report-only --out benchmarks/results/bfs_table1_bfs_scheme
+
+The run folders go to ``--runs`` (outside the repository; a rerun skips the finished rows and
+resumes one cut off from its checkpoint). Writes ``benchmarks/results/bfs_table1.{json,md}``:
+the sweep's rows, each with the shear-layer viscosities below (``shear_layer``) and the date
+of its summary, and the table laid out by the shared report module (:mod:`tisph.app.report`),
+the convergence in N by :func:`tisph.app.report.grid_convergence`. ``--report-only`` runs
+nothing and writes the Markdown again from the rows the JSON holds: the committed rows of
+both tables were measured one ``python -m tisph bfs`` run at a time and are kept in the
+sweep's row form, with the JSON's ``command`` and ``note`` saying how they ran.
 
 Shear-layer viscosities: ν_T is the mean ``eddy_viscosity`` of the fluid particles in the
 box 0.5 ≤ x/h ≤ 4, |y − h|/h ≤ 0.25 (the separated layer behind the lip) over the snapshots
@@ -31,7 +43,7 @@ of the averaging window. ν_num is the effective viscosity the same scheme (``ba
 option of ``benchmarks/numerical_dissipation.py``: h = 1.6 dx, shifting, background pressure
 0.01 ρ0c²) gives the nearly inviscid Taylor–Green vortex at the row's particles across H2,
 interpolated in log–log between the measured 25 / 50 / 100 across (the vortex of size H2 at
-the row's spacing).
+the row's spacing); none outside that range.
 """
 
 from __future__ import annotations
@@ -39,48 +51,65 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-sys.path.insert(0, str(ROOT))
-
-RESULTS = HERE / "results" / "bfs_table1.json"
-DISSIPATION = HERE / "results" / "numerical_dissipation.json"
-ACCURATE = {"h_ratio": 1.6, "shifting": "on", "shifting_walls": "along",
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+DISSIPATION = RESULTS / "numerical_dissipation.json"
+ACCURATE = {"h_ratio": 1.6, "shifting": True, "shifting_walls": "along",
             "inlet_density": "fluid_mean"}
-CLOSURES = {"none": ("standard SPH", {"closure": "none", "wall_function": "off"}),
+#: closure: (the rows' variant, its --set values besides ACCURATE)
+CLOSURES = {"none": ("standard SPH", {"closure": "none", "wall_function": False}),
             "sps": ("SPH + Smagorinsky (Δ = h) + wall functions", {}),
             "ml": ("SPH + mixing length (Escudier) + wall functions",
                    {"closure": "mixing_length"}),
             "ke": ("SPH + k-epsilon (Launder & Spalding) + wall functions",
                    {"closure": "k_epsilon"})}
+PRESETS = ["40k", "160k", "360k"]
+#: Kim, Kline & Johnston 1980 (the scene's reference_reattachment)
+KIM = 7.0
 #: shear-layer box in step heights: x from, x to, |y - h| at most
 SHEAR_LAYER = (0.5, 4.0, 0.25)
+OK = ("done", "resumed", "skipped")
+#: the table's word on rows this script ran
+ABOUT = ("Each row's wall seconds are those of its own machine (CPU and threads in the last "
+         "column). Scheme and closures: the docstring of `benchmarks/bfs_table1.py` and "
+         "`docs/results.md`.")
+SPEC_ABOUT = """\
+Table 1 of Ting et al. (2006) on the accurate scheme, through the sweep: per closure the
+paper's three particle counts as a warm chain. 40k runs cold to t = 40 (automatic averaging
+start); 160k starts from the 40k row's end state and 360k from the 160k row's, each run 30
+more time units and averaged over its last 20. A rerun skips finished rows and resumes one
+cut off from its checkpoint.
+  python benchmarks/bfs_table1.py --runs DIR          # the sweep, then its table
+  python -m tisph sweep benchmarks/specs/table1.toml --threads-per-run 2 --workers 1
+  python -m tisph sweep benchmarks/specs/table1.toml --scheduler tcp://HOST:8786   # a cluster
+(rows on a GPU: python benchmarks/bfs_table1.py --arch cuda.) Rows of one closure run in
+turn; the closures fill the other workers."""
 
 
-def run_command(row: str, runs: Path, t_end: float, threads: int, arch: str) -> list[str]:
-    preset, closure = row.split(":")
-    out = runs / f"{preset}_{closure}"
-    if (out / "checkpoint.h5").exists() and not (out / "summary.json").exists():
-        return [sys.executable, "-m", "tisph", "resume", str(out), "--threads", str(threads),
-                "--quiet"]
-    size = [] if preset == "default" else ["--particles", preset]
-    sets = []
-    for k, v in {**ACCURATE, **CLOSURES[closure][1]}.items():
-        sets += ["--set", f"{k}={v}"]
-    return [sys.executable, "-m", "tisph", "bfs", *size, "--arch", arch, "--threads",
-            str(threads), "--t-end", str(t_end), "--out", str(out), "--force", "--quiet",
-            "--no-render", "--snapshot-every", "2", "--checkpoint-interval", "300", *sets]
+def spec(closures: list[str], presets: list[str], t_end: float = 40.0, extend: float = 30.0,
+         averaging_after: float = 10.0, arch: str = "cpu") -> dict:
+    """The study as a sweep spec: one block a closure, its counts a warm chain (two or more
+    counts; one count runs cold), the error against Kim's 7.0 (``reattachment_error``)."""
+    grid: dict = {"particles": list(presets)}
+    if arch != "cpu":
+        grid["arch"] = [arch]
+    out = {"name": "table1", "out": "benchmarks/results/table1", "scenes": ["bfs"],
+           "metric": "reattachment_error", "t_end": float(t_end), "snapshot_every": 2.0,
+           "checkpoint_interval": 300.0}
+    if len(presets) > 1:
+        out["warm_start"] = {"extend": float(extend), "averaging_after": float(averaging_after)}
+    out["runs"] = [{"variant": CLOSURES[c][0], "set": {**ACCURATE, **CLOSURES[c][1]},
+                    "grid": {k: list(v) for k, v in grid.items()}} for c in closures]
+    return out
 
 
-def shear_layer_eddy_viscosity(run: Path, window: tuple[float, float], h_step: float) -> dict:
+def shear_layer_eddy_viscosity(run: Path, window, h_step: float) -> dict:
     """Mean ν_T over the shear-layer box, over the snapshots inside the averaging window."""
     from tisph.engine.fields.state import FLUID
     from tisph.services.io.snapshots import list_snapshots, read_snapshot
@@ -112,123 +141,205 @@ def numerical_viscosity(across: float) -> float | None:
     return float(np.exp(np.interp(math.log(across), np.log(n), np.log(nu))))
 
 
-def reanalysed(run: Path) -> dict:
-    """The run's mean-field analysis redone by the present code (``python -m tisph analyze``,
-    from ``mean_field.h5``), so that every row is read by the same reattachment search."""
-    proc = subprocess.run([sys.executable, "-m", "tisph", "analyze", str(run)], cwd=ROOT,
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise SystemExit(f"analysing {run} failed: {proc.stderr.strip().splitlines()[-1:]}")
-    return json.loads((run / "analysis.json").read_text())
+def study_row(row: dict) -> dict:
+    """A sweep row with what this study adds from its run folder: the shear-layer
+    viscosities (``shear_layer``) and the date of its summary (UTC). A row without a result
+    is kept as the sweep gave it."""
+    if row["status"] not in OK:
+        return dict(row)
+    run = Path(row["run_dir"])
+    params = row.get("params") or {}
+    h_step = 1.0 - 1.0 / params.get("expansion_ratio", 1.5)
+    window = (row.get("metrics") or {}).get("averaging_window") or [0.0, 0.0]
+    nut = shear_layer_eddy_viscosity(run, window, h_step)
+    nu_num = numerical_viscosity(float(row["resolution"]))
+    ratio = nu_num / nut["nu_t_shear_layer"] if nu_num and nut["nu_t_shear_layer"] else None
+    summary = run / "summary.json"
+    return {**row, "shear_layer": {**nut, "nu_numerical": nu_num, "nu_num_over_nu_t": ratio},
+            "date": (time.strftime("%Y-%m-%d", time.gmtime(summary.stat().st_mtime))
+                     if summary.exists() else None)}
 
 
-def collect_row(run: Path) -> dict:
-    s = json.loads((run / "summary.json").read_text())
-    again = reanalysed(run)
-    for k in ("reattachment_length", "reattachment_interval", "reattachment_batches",
-              "averaging_window"):
-        s["metrics"][k] = again.get(k)
-    s = {**s, **s["metrics"]}  # the run's figures and its metrics, read alike below
-    meta = json.loads((run / "scene.json").read_text())
-    preset, closure = run.name.split("_", 1)
-    p = meta["params"]
-    hs = 1.0 - 1.0 / p["expansion_ratio"]
-    window = s["metrics"].get("averaging_window") or [0.0, 0.0]
-    nut = shear_layer_eddy_viscosity(run, tuple(window), hs)
-    across = float(p["resolution"])
-    nu_num = numerical_viscosity(across)
-    ratio = None if nu_num is None or not nut["nu_t_shear_layer"] else \
-        nu_num / nut["nu_t_shear_layer"]
-    return {"preset": preset, "closure": closure, "case": CLOSURES[closure][0],
-            "particles": s["particles"], "across": across,
-            "reattachment_length": s.get("reattachment_length"),
-            "reattachment_interval": s.get("reattachment_interval"),
-            # the batch means in time order: a drift across the window is a bubble still
-            # growing or shrinking, which the batch-means interval alone does not show
-            "reattachment_batches": s["metrics"].get("reattachment_batches"),
-            "averaging_window": window, "density_variation": s.get("density_variation"),
-            "density_variation_p99": s.get("density_variation_p99"),
-            "mass_flux_balance": s.get("mass_flux_balance"), "steps": s["steps"],
-            "sim_time": s["sim_time"], "wall_seconds": s["wall_seconds"],
-            "particle_steps_per_second": s["particle_steps_per_second"],
-            "nu_numerical": nu_num, **nut, "nu_num_over_nu_t": ratio,
-            "complete": s.get("complete"), "arch": s["arch"], "run": run.name,
-            "threads": s.get("threads"), "cpu": (s.get("machine") or {}).get("cpu"),
-            "date": time.strftime("%Y-%m-%d", time.gmtime((run / "summary.json").stat()
-                                                          .st_mtime))}
+def _f(v, fmt: str, blank: str = "") -> str:
+    return blank if v is None else format(v, fmt)
 
 
 def batch_trend(batches) -> str:
-    """First, lowest, highest and last batch mean ("" for rows collected without them)."""
+    """First, lowest, highest and last batch mean ("" for a row that kept none)."""
     if not batches:
         return ""
     return (f"{batches[0]:.2f} → {batches[-1]:.2f} (range {min(batches):.2f}–"
             f"{max(batches):.2f}, {len(batches)} batches)")
 
 
-def _f(v, fmt):
-    return "" if v is None else format(v, fmt)
+def machine(r: dict) -> str:
+    """The row's CPU (or that none was recorded), threads, arch other than cpu, date."""
+    threads = r.get("threads")
+    parts = [r.get("cpu") or "CPU not recorded"]
+    if threads:
+        parts.append(f"{threads} thread{'s' if threads > 1 else ''}")
+    if r.get("arch") not in (None, "cpu"):
+        parts.append(r["arch"])
+    if r.get("date"):
+        parts.append(r["date"])
+    return ", ".join(parts)
 
 
-def markdown(rows: list, stamp: str) -> str:
+def variant_order(rows: list[dict]) -> list[str]:
+    """The variants of the rows: the closures' in CLOSURES order, then any other in the
+    order of its first row."""
+    known = [label for label, _ in CLOSURES.values()]
+    seen = [r["variant"] for r in rows]
+    return [v for v in known if v in seen] + \
+        list(dict.fromkeys(v for v in seen if v not in known))
+
+
+def _cells(r: dict) -> list[str]:
+    n = r.get("particles")
+    head = [f"tisph {r['variant']}", "" if n is None else str(n),
+            _f(r.get("resolution"), "d", "–")]
+    if r["status"] not in OK:
+        return head + [f"{r['status']}: " + (r.get("message") or "no message")[:120]] + \
+            ["–"] * 12
+    from tisph.app.report_html import averaging_text
+
+    m = r.get("metrics") or {}
+    xr = m.get("reattachment_length")
+    w = m.get("averaging_window") or [math.nan, math.nan]
+    sl = r.get("shear_layer") or {}
+    rate = r.get("particle_steps_per_second")
+    return head + [
+        _f(xr, ".2f"), _f(m.get("reattachment_interval"), ".2f"),
+        "" if xr is None else f"{100 * (xr - KIM) / KIM:+.1f} %", averaging_text(r),
+        f"{w[0]:.1f}–{w[1]:.1f}", batch_trend(m.get("reattachment_batches")),
+        _f(r.get("steps"), "d"), _f(r.get("wall_seconds"), ".0f"), _f(rate, ".2e"),
+        _f(sl.get("nu_numerical"), ".2e"), _f(sl.get("nu_t_shear_layer") or None, ".2e"),
+        _f(sl.get("nu_num_over_nu_t"), ".2f"), machine(r)]
+
+
+def spacing(rows: list[dict]) -> list[float]:
+    """The rows' particle spacings for the order: each row's dx where every row has one,
+    else N^(−1/2) (the spacing of N particles on a fixed 2D domain, up to a factor)."""
+    dx = [r.get("dx") for r in rows]
+    if all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in dx):
+        return [float(v) for v in dx]
+    return [r["particles"] ** -0.5 for r in rows]
+
+
+def convergence(rows: list[dict]) -> list[dict]:
+    """Per variant with a result at two or more particle counts: x_R/h over its counts
+    (:func:`tisph.app.report.grid_convergence`; the last row at a count wins), and the counts
+    whose window is not stationary (their mean is no result, so neither is the reading)."""
+    from tisph.app.report import grid_convergence
+    from tisph.app.report_html import not_stationary
+
+    out = []
+    for v in variant_order(rows):
+        at = {}
+        for r in rows:
+            m = r.get("metrics") or {}
+            if r["variant"] == v and r["status"] in OK and m.get("reattachment_length") \
+                    is not None:
+                at[r["particles"]] = r
+        if len(at) < 2:
+            continue
+        mine = sorted(at.values(), key=lambda r: r["particles"])
+        out.append({"variant": v, "rows": mine, "particles": [r["particles"] for r in mine],
+                    "drifting": [r["particles"] for r in mine if not_stationary(r)],
+                    "fit": grid_convergence(spacing(mine), [r["metrics"]["reattachment_length"]
+                                                            for r in mine])})
+    return out
+
+
+def paper_convergence() -> list[dict]:
+    """The paper's own closures over its three counts (spacing N^(−1/2)), read alike."""
+    from tisph.app.report import grid_convergence
     from tisph.cases.bfs.references import table1_reference_rows
 
-    out = [f"`python benchmarks/bfs_table1.py --runs DIR --collect` ({stamp}, f32). Each "
-           "row's wall seconds are those of its own 2-core machine (CPU and threads in the "
-           "last column; rows marked 1 thread ran two at a time). Scheme and closures: the "
-           "docstring of `benchmarks/bfs_table1.py` and `docs/results.md`.", "",
-           "| Case | N | L = x_R/h | ±95 % | window | batch means, first → last | steps "
-           "| wall s | particle-steps/s | ν_num | ν_T (shear layer) | ν_num/ν_T | machine |",
-           "|---" * 13 + "|"]
+    by: dict[str, list] = {}
     for r in table1_reference_rows(only_table1=True):
-        out.append(f"| {r['case']} | {r['N'] or ''} | {r['L_over_h']:.2f} | "
-                   f"{r['uncertainty'] or ''} | | | | | | | | | |")
-    for r in sorted(rows, key=lambda r: (list(CLOSURES).index(r["closure"]), r["particles"])):
-        w = r["averaging_window"]
-        out.append(
-            f"| tisph {r['case']} | {r['particles']} | {_f(r['reattachment_length'], '.2f')} "
-            f"| {_f(r['reattachment_interval'], '.2f')} | {w[0]:.1f}–{w[1]:.1f} | "
-            f"{batch_trend(r.get('reattachment_batches'))} | {r['steps']} | "
-            f"{r['wall_seconds']:.0f} | {r['particle_steps_per_second']:.2e} | "
-            f"{_f(r['nu_numerical'], '.2e')} | {_f(r['nu_t_shear_layer'] or None, '.2e')} | "
-            f"{_f(r['nu_num_over_nu_t'], '.2f')} | {r.get('cpu') or 'x86_64, 2 cores'}, "
-            f"{r.get('threads') or 1} thread{'s' if (r.get('threads') or 1) > 1 else ''}"
-            f"{', ' + r['date'] if r.get('date') else ''} |")
+        if r["N"]:
+            by.setdefault(r["case"].split(":")[0], []).append(r)
+    return [{"variant": f"Ting et al. 2006, {name}", "particles": [r["N"] for r in rs],
+             "drifting": [], "fit": grid_convergence([r["N"] ** -0.5 for r in rs],
+                                                     [r["L_over_h"] for r in rs])}
+            for name, rs in by.items() if len(rs) >= 2]
+
+
+def markdown(rows: list[dict], stamp: str, command: str, note: str | None = None) -> str:
+    """The study's Markdown: the command, ``note`` (how the rows ran; default ``ABOUT``), the
+    paper's rows, ours (per closure by particle count), and the convergence in N per
+    closure, ours and the paper's."""
+    from tisph.app.report import convergence_cells, markdown_table
+    from tisph.cases.bfs.references import table1_reference_rows
+
+    out = [f"`{command}` ({stamp}, f32). {note or ABOUT}", "",
+           "x_R/h against Kim et al.'s 7.0; ±95 %: the batch-means interval; stationary: "
+           "whether the window's batch means neither trend nor differ between halves "
+           "(`services/analysis/stats.stationarity`), without which the mean is no result.",
+           ""]
+    order = variant_order(rows)
+    mine = sorted(rows, key=lambda r: (order.index(r["variant"]), r.get("particles") or 0))
+    refs = [[r["case"], r["N"] or "", "", f"{r['L_over_h']:.2f}", r["uncertainty"] or "",
+             *[""] * 11] for r in table1_reference_rows(only_table1=True)]
+    out += markdown_table(["Case", "N", "across H2", "L = x_R/h", "±95 %", "vs Kim 7.0",
+                           "stationary", "window", "batch means, first → last", "steps",
+                           "wall s", "particle-steps/s", "ν_num", "ν_T (shear layer)",
+                           "ν_num/ν_T", "machine"],
+                          refs + [_cells(r) for r in mine])
+    conv = convergence(rows) + paper_convergence()
+    if conv:
+        out += ["", "Convergence in N per closure: x_R/h at each count, coarse to fine, the "
+                "successive differences, and where three counts exist the observed order p "
+                "of x_R = x_∞ + C dx^p through the three finest (dx the rows' spacing, "
+                "N^(−1/2) for the paper's rows) with its x_∞ "
+                "(`tisph.app.report.grid_convergence`).", ""]
+        lines = []
+        for c in conv:
+            cells = convergence_cells(c["fit"], ".2f", [f"{n:,}" for n in c["particles"]])
+            if c["drifting"]:
+                cells[-1] += " — but no result: " + ", ".join(f"{n:,}" for n in c["drifting"]) \
+                    + " not stationary"
+            lines.append([c["variant"], *cells])
+        out += markdown_table(["closure", "x_R/h (N)", "successive differences",
+                               "observed order", "x_∞", "reading"], lines)
     return "\n".join(out) + "\n"
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=Path, required=True, help="row folders (outside the repo)")
-    ap.add_argument("--rows", nargs="*", default=[], help="PRESET:CLOSURE, PRESET one of "
-                    "default|40k|160k|360k, CLOSURE one of " + "|".join(CLOSURES))
-    ap.add_argument("--t-end", type=float, default=40.0)
-    ap.add_argument("--threads", type=int, default=1)
+    from tisph.app.bench import add_study_options, read_study, run_study, write_study
+
+    argv = sys.argv[1:] if argv is None else list(argv)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--closures", nargs="+", default=list(CLOSURES), choices=list(CLOSURES))
+    ap.add_argument("--particles", nargs="+", default=PRESETS, choices=PRESETS,
+                    help="the counts of each chain, coarse to fine")
+    ap.add_argument("--t-end", type=float, default=40.0, help="end of the coarsest row")
+    ap.add_argument("--extend", type=float, default=30.0,
+                    help="how much longer each finer row runs than its source")
     ap.add_argument("--arch", default="cpu")
-    ap.add_argument("--collect", action="store_true")
+    ap.add_argument("--out", type=Path, default=RESULTS / "bfs_table1")
+    add_study_options(ap, threads=2, workers=1, report_only=True)
     a = ap.parse_args(argv)
-    a.runs.mkdir(parents=True, exist_ok=True)
-    for row in a.rows:
-        if row.count(":") != 1 or row.split(":")[1] not in CLOSURES:
-            ap.error(f"row {row!r}: write PRESET:CLOSURE, CLOSURE one of {', '.join(CLOSURES)}")
-        cmd = run_command(row, a.runs, a.t_end, a.threads, a.arch)
-        print("running:", " ".join(cmd), flush=True)
-        subprocess.run(cmd, check=True, cwd=ROOT)
-    if a.collect:
-        rows = [collect_row(d) for d in sorted(a.runs.iterdir())
-                if d.is_dir() and (d / "summary.json").exists()
-                and d.name.split("_", 1)[-1] in CLOSURES]
-        fresh = {r["run"] for r in rows}
-        if RESULTS.exists():
-            rows += [r for r in json.loads(RESULTS.read_text())["rows"]
-                     if r["run"] not in fresh]
-        stamp = time.strftime("%Y-%m-%d %H:%M")
-        RESULTS.write_text(json.dumps({"date": stamp, "machine": platform.platform(),
-                                       "rows": rows}, indent=1))
-        RESULTS.with_suffix(".md").write_text(markdown(rows, stamp))
-        print(RESULTS.with_suffix(".md").read_text())
+    if a.report_only:
+        data = read_study(a.out)
+        text = markdown(data["rows"], data["date"],
+                        data.get("command") or "python benchmarks/bfs_table1.py",
+                        data.get("note"))
+        a.out.with_suffix(".md").write_text(text)
+        print(f"wrote {a.out.with_suffix('.md')}")
+        return 0
+    presets = sorted(a.particles, key=PRESETS.index)
+    sweep_rows = run_study(spec(a.closures, presets, a.t_end, a.extend, arch=a.arch), a,
+                           "benchmarks/bfs_table1.py", SPEC_ABOUT)
+    if sweep_rows is None:
+        return 0
+    rows = [study_row(r) for r in sweep_rows]
+    stamp = time.strftime("%Y-%m-%d %H:%M")
+    command = " ".join(["python benchmarks/bfs_table1.py", *argv])
+    write_study(a.out, rows, stamp, markdown(rows, stamp, command), command=command)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())
