@@ -43,9 +43,13 @@ def nodes(lo, hi, dx: float, origin=None) -> np.ndarray:
     k1 = np.ceil((hi - o) / dx - 1e-9).astype(np.int64)
     # each coordinate from its integer index, so that a node computed for two groups is
     # the same float (an inside test then decides it once)
-    axes = [o[a] + (np.arange(k0[a], k1[a]) + 0.5) * dx for a in range(len(lo))]
-    grids = np.meshgrid(*axes, indexing="ij")
-    return np.stack([g.ravel() for g in grids], axis=1)
+    dim = len(lo)
+    axes = [o[a] + (np.arange(k0[a], k1[a]) + 0.5) * dx for a in range(dim)]
+    # the meshgrid (indexing "ij", the last axis fastest), written in place
+    out = np.empty(tuple(len(ax) for ax in axes) + (dim,))
+    for a, ax in enumerate(axes):
+        out[..., a] = ax.reshape([-1 if b == a else 1 for b in range(dim)])
+    return out.reshape(-1, dim)
 
 
 def _grid(grid, dim: int) -> np.ndarray:
@@ -63,13 +67,14 @@ def fill(shape: Shape, dx: float, minus: Sequence[Shape] = (), origin=None,
     phases), shape (n, dim): the fluid of a box, a polygon or a closed mesh. ``grid``: the
     nodes to choose from, in their order (a case's own lattice), instead of the lattice
     nodes of the shape's bounds."""
-    x = nodes(*shape.bounds(), dx, origin) if grid is None else _grid(grid, shape.dim)
-    x = x[shape.inside(x)]
     for m in minus:
         if m.dim != shape.dim:
             raise ValueError(f"fill: a {m.dim}D shape cannot be cut from a {shape.dim}D one")
-        x = x[~m.inside(x)]
-    return x
+    x = nodes(*shape.bounds(), dx, origin) if grid is None else _grid(grid, shape.dim)
+    keep = shape.inside(x)
+    for m in minus:
+        keep &= ~m.inside(x)
+    return np.compress(keep, x, axis=0)  # x[keep], without the boolean index's cost
 
 
 @dataclass
@@ -96,7 +101,7 @@ def _band(x: np.ndarray, shape: Shape, width: float, solid_inside: bool,
     """The nodes x on the solid side of ``shape``'s boundary within ``width`` of it: by
     their distance to it, or (``square``, a box's outside) along every axis."""
     ins = shape.inside(x)
-    x = x[ins] if solid_inside else x[~ins]
+    x = np.compress(ins if solid_inside else ~ins, x, axis=0)
     if square:  # the box's frame: the largest per-axis gap to the box below width
         gap = np.maximum(np.maximum(shape.lo - x, x - shape.hi), 0.0)
         x = x[np.max(gap, axis=1, initial=0.0) < width]
@@ -253,7 +258,16 @@ class Layout:
         """Refuse two particles on one lattice node (overlapping groups)."""
         o = 0.0 if self.origin is None else np.asarray(self.origin, dtype=np.float64)
         keys = np.round((self.x - o) / self.dx - 0.5).astype(np.int64)
-        dup = len(keys) - len(np.unique(keys, axis=0))
+        keys -= keys.min(axis=0)
+        span = keys.max(axis=0) + 1
+        if np.prod(span.astype(np.float64)) < 2.0 ** 62:  # one integer a node: a 1D sort
+            flat = keys[:, 0]
+            for a in range(1, keys.shape[1]):
+                flat = flat * span[a] + keys[:, a]
+            flat = np.sort(flat)
+            dup = int(np.count_nonzero(flat[1:] == flat[:-1]))
+        else:
+            dup = len(keys) - len(np.unique(keys, axis=0))
         if dup:
             raise ValueError(f"Layout: {dup} particles share a lattice node with another "
                              "(a wall group overlaps the fluid or another wall group)")

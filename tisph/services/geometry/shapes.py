@@ -83,7 +83,10 @@ class Box(Shape):
 
     def inside(self, x):
         x = _points(x, self.dim)
-        return np.all((x >= self.lo) & (x < self.hi), axis=1)
+        out = (x[:, 0] >= self.lo[0]) & (x[:, 0] < self.hi[0])
+        for a in range(1, self.dim):  # axis by axis: no (n, dim) temporaries
+            out &= (x[:, a] >= self.lo[a]) & (x[:, a] < self.hi[a])
+        return out
 
     def nearest(self, x):
         """Outside: the clamped point (a face, an edge or a corner). Inside: the projection
