@@ -53,7 +53,7 @@ from tisph.engine.fields.state import FLUID, WALL
 from tisph.engine.physics.volume import VolumeConstraint
 from tisph.engine.simulation import Callback, TimeInterval
 from tisph.services.analysis.interpolation import shepard_average
-from tisph.services.geometry.arrays import lattice, particle_arrays
+from tisph.services.geometry import Box, Layout, fill, lattice, walls_around
 
 # Ghia, Ghia & Shin 1982, Table I: u(y) on the vertical centre-line x = 0.5.
 GHIA_Y = np.array([1.0000, 0.9766, 0.9688, 0.9609, 0.9531, 0.8516, 0.7344, 0.6172, 0.5000,
@@ -155,17 +155,19 @@ class LidDrivenCavity(Scene):
         dx, h = self.spacing_and_h(1.0, n)
         nl = self.wall_layer_count(dx, h)
         W = nl * dx
-        allp = lattice([-W, -W], [1.0 + W, 1.0 + W], dx)
-        inside = ((allp[:, 0] > 0) & (allp[:, 0] < 1) & (allp[:, 1] > 0) & (allp[:, 1] < 1))
-        fluid = allp[inside]
-        wall = allp[~inside]
-        lid = wall[:, 1] > 1.0
-        x = np.concatenate([fluid, wall])
-        kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
-        v = np.zeros_like(x)
-        v[len(fluid):][lid, 0] = U
+        box = Box([0.0, 0.0], [1.0, 1.0])
+        # one lattice for the fluid and its walls, the whole frame (corner blocks included:
+        # the lid's two move with it)
+        grid = lattice([-W, -W], [1.0 + W, 1.0 + W], dx)
+        lay = Layout(dx)
+        lay.add_fluid(fill(box, dx, grid=grid))
+        walls = walls_around(box, dx, nl, corners="square", grid=grid)
+        lay.add_walls(walls)
+        n_all = len(lay.x)
+        v = np.zeros((n_all, 2))
+        v[n_all - len(walls):][walls.x[:, 1] > 1.0, 0] = U
         eos = self.make_eos(U)
-        parts = particle_arrays(x, kind, eos.rho0, dx, v)
+        parts = lay.particles(eos.rho0, v)
         nu = U * 1.0 / p["re"]
         wall_eff = self.make_wall(dx, U)
         # a closed box: the fluid volume is fixed, so the total particle volume may be held
