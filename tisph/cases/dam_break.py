@@ -40,9 +40,9 @@ from tisph.base.params import Param
 from tisph.cases.base import Scene, as_domain
 from tisph.cases.hydrostatic import hydrostatic_start
 from tisph.cases.surge_front import front, front_metrics, history
-from tisph.engine.fields.state import FLUID, WALL
+from tisph.engine.fields.state import FLUID
 from tisph.engine.simulation import Callback, IterationInterval
-from tisph.services.geometry.arrays import lattice, particle_arrays
+from tisph.services.geometry import Box, Layout, fill, lattice, tank_walls
 
 
 class DamBreak(Scene):
@@ -113,16 +113,18 @@ class DamBreak(Scene):
         nl = self.wall_layer_count(dx, h)
         W = nl * dx
         _, H, L, Ht = self.tank()
-        fluid = lattice([0.0, 0.0], [1.0, H], dx)
-        allw = lattice([-W, -W], [L + W, Ht], dx)
-        inside = (allw[:, 0] > 0) & (allw[:, 0] < L) & (allw[:, 1] > 0)
-        wall = allw[~inside]
-        x = np.concatenate([fluid, wall])
-        kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
+        column, tank = Box([0.0, 0.0], [1.0, H]), Box([0.0, 0.0], [L, Ht])
+        # the column and the walls each on their own lattice, from its low corner; the
+        # walls the tank's whole frame, up to its rim (corner blocks included)
+        lay = Layout(dx)
+        lay.add_fluid(fill(column, dx, grid=lattice([0.0, 0.0], [1.0, H], dx)))
+        lay.add_walls(tank_walls(tank, dx, nl, corners="square",
+                                 grid=lattice([-W, -W], [L + W, Ht], dx)))
         g = [0.0, -p["g"]]
         eos = self.make_eos(self.reference_velocity)
-        parts = particle_arrays(x, kind, eos.rho0, dx)
-        self.fluid_mass0 = hydrostatic_start(parts, kind == FLUID, eos, p["g"], H, dx)
+        parts = lay.particles(eos.rho0)
+        self.fluid_mass0 = hydrostatic_start(parts, parts["kind"] == FLUID, eos, p["g"], H,
+                                             dx)
         wall_eff = self.make_wall(dx, self.reference_velocity, g, gh=p["g"] * H)
         effects = self.fluid_effects(p["nu"] * math.sqrt(p["g"]), wall_eff, g)
         dom = as_domain([-W, -W], [L + W, Ht], [False, False])
