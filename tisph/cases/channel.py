@@ -17,8 +17,8 @@ import numpy as np
 
 from tisph.base.params import Param
 from tisph.cases.base import AccuracyLadder, Scene, as_domain
-from tisph.engine.fields.state import FLUID, WALL
-from tisph.services.geometry.arrays import lattice, particle_arrays
+from tisph.engine.fields.state import FLUID
+from tisph.services.geometry import Box, Layout, channel_walls, fill, lattice
 
 
 class _Channel(Scene):
@@ -56,16 +56,19 @@ class _Channel(Scene):
         dx, h = self.spacing_and_h(1.0, n)
         nl = self.wall_layer_count(dx, h)
         lx = self.channel_length()
-        fluid = lattice([0.0, 0.0], [lx, 1.0], dx)
-        bottom = lattice([0.0, -nl * dx], [lx, 0.0], dx)
-        top = lattice([0.0, 1.0], [lx, 1.0 + nl * dx], dx)
-        x = np.concatenate([fluid, bottom, top])
-        kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(bottom), WALL),
-                               np.full(len(top), WALL)])
-        v = np.zeros_like(x)
-        v[len(fluid) + len(bottom):, 0] = self.moving_wall_speed
+        W = nl * dx
+        box = Box([0.0, 0.0], [lx, 1.0])
+        # the fluid and each plate on their own lattice, from the plate's inner face
+        lay = Layout(dx)
+        lay.add_fluid(fill(box, dx, grid=lattice([0.0, 0.0], [lx, 1.0], dx)))
+        lay.add_walls(channel_walls(box, dx, nl, grid=lattice([0.0, -W], [lx, 0.0], dx)))
+        upper = channel_walls(box, dx, nl, grid=lattice([0.0, 1.0], [lx, 1.0 + W], dx))
+        lay.add_walls(upper)
+        n = len(lay.x)
+        v = np.zeros((n, 2))
+        v[n - len(upper):, 0] = self.moving_wall_speed
         eos = self.make_eos(self.reference_velocity)
-        parts = particle_arrays(x, kind, eos.rho0, dx, v)
+        parts = lay.particles(eos.rho0, v)
         nu = 1.0 / p["re"]
         g = self.body_force(nu)
         wall = self.make_wall(dx, self.reference_velocity, g)
