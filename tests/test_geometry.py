@@ -196,6 +196,35 @@ def test_grid_chooses_from_the_given_nodes():
         geo.fill(box, dx, grid=np.zeros((4, 3)))
 
 
+def test_step_channel_walls():
+    """A case's own shape through walls_around: the backward-facing step's fluid region
+    (``cases/bfs/lattice.py``), h_s = 0.5, lattice box [−1, 1] × [0, 1], dx = 0.1, 2 layers,
+    nodes from the widened box's corner (−1.2, −0.2). Walls, by rows of nodes (k + ½) dx
+    from that corner: the upper plate's 2 rows over all 24 columns, 48; the floor's 2 rows
+    under x > 0, 12 columns, 24; the step top's 2 rows (y = 0.45, 0.35) under x < 0, 24; the
+    step face's columns x = −0.05, −0.15 below those rows, 3 rows each, 6; the corner
+    block x, y < 0 within 2 dx of (0, 0): 3 of its 4 nodes (0.15√2 > 0.2), with the
+    diagonal normals (1, 1)/√2 and (3, 1)/√10. No wall beyond the open ends: 105 in all."""
+    from tisph.cases.bfs.lattice import StepChannel
+
+    dx = 0.1
+    ch = StepChannel(0.5, [-1.0, 0.0], [1.0, 1.0])
+    w = geo.walls_around(ch, dx, 2, origin=[-1.2, -0.2])
+    assert len(w) == 105
+    x, y = w.x[:, 0], w.x[:, 1]
+    assert np.sum(y > 1) == 48 and np.sum((y < 0) & (x > 0)) == 24
+    assert np.sum((x < 0) & (y > 0.3) & (y < 0.5)) == 24
+    assert np.sum((x < 0) & (y > 0) & (y < 0.3)) == 6
+    corner = (x < 0) & (y < 0)
+    assert np.sum(corner) == 3
+    n = w.normal[corner][np.argsort(w.depth[corner])]
+    np.testing.assert_allclose(n[0], [math.sqrt(0.5), math.sqrt(0.5)])
+    np.testing.assert_allclose(np.sort(n[1:], axis=1), [[1, 3], [1, 3]] / np.sqrt(10.0))
+    assert not np.any(ch.inside(w.x)) and np.all(w.depth < 2 * dx)
+    with pytest.raises(ValueError, match="outside"):
+        ch.nearest(np.array([[0.5, 0.5]]))
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_ball_obstacle_walls_are_analytic(dim):
     """A circular (spherical) obstacle: its wall nodes are exactly the nodes with
