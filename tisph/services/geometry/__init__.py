@@ -12,9 +12,9 @@ boundary and its unit normal into the fluid — the conventions of the built-in 
 (``cases/bfs/``), so that the generalised wall, wall functions and the body-force metric
 (:mod:`tisph.services.analysis.body_force`) work on a new case unchanged.
 :class:`Layout` gathers the groups, tags each wall group as a body and returns the arrays of a
-:class:`~tisph.engine.model.ModelSpec`. Every helper may instead choose from nodes the case
-gives (``grid``), such as :func:`lattice`'s, the lattice the built-in scenes have always used.
-Everything is numpy and runs before Taichi starts.
+:class:`~tisph.engine.model.ModelSpec`. The fills and walls may instead choose from nodes the
+case gives (``grid``), such as :func:`lattice`'s, the lattice the built-in scenes have always
+used. Everything is numpy and runs before Taichi starts.
 """
 
 from tisph.services.geometry.arrays import lattice

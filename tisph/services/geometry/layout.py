@@ -3,8 +3,8 @@
 All particles of a case are nodes origin + (k + ½) dx of one square (cubic) lattice, each
 coordinate computed from its integer index so that every group gets the same floats — so
 that a fill, the walls around it and the walls of an obstacle meet without gaps or overlaps,
-and every particle starts with the volume dx^d. A case may instead hand every helper the
-nodes to choose from (``grid``): the built-in scenes pass their own
+and every particle starts with the volume dx^d. A case may instead hand the fills and walls
+the nodes to choose from (``grid``): the built-in scenes pass their own
 :func:`~tisph.services.geometry.arrays.lattice` (``np.arange`` rows, the same nodes to within
 an ulp), so that their particles keep the floats they have always had. A wall particle carries
 the two quantities wall functions and the generalised wall need (the ``wall_normal`` and
