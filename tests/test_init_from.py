@@ -98,3 +98,63 @@ def test_bad_sources_are_refused_in_one_line_before_any_output(tmp_path):
         assert len(lines) == 1 and needle in lines[0] and "--init-from" in lines[0], lines
         assert not out.exists()
     assert json.loads((src / "summary.json").read_text())["complete"] is True
+
+
+def _step_params(**sets) -> dict:
+    from tisph.cases.bfs.scene import BackwardFacingStep
+
+    return BackwardFacingStep(sets).params
+
+
+def test_the_default_step_starts_from_its_shipped_state_only_for_its_own_set_up():
+    """``initial_state=auto`` (``cases/bfs/developed.py``): the shipped state is the default
+    step's at t = 100, so a default run to t = 200 starts from it; so does one that differs
+    only in how it is analysed (batch_span). A run of another closure, or one that ends
+    before the state's time plus its relaxation (104 < 100 + 5), starts from rest; so does
+    ``initial_state=rest``. ``initial_state=developed`` with another closure is refused,
+    naming the parameter that differs."""
+    from tisph.base.errors import UserError
+    from tisph.cases.bfs.developed import DEVELOPED_RUN, developed_metadata, developed_source
+
+    assert developed_metadata()["state_time"] == pytest.approx(100.0, abs=0.01)
+    shipped = str(DEVELOPED_RUN)
+    assert developed_source("bfs", _step_params(), 200.0) == shipped
+    assert developed_source("bfs", _step_params(batch_span=1.0), 200.0) == shipped
+    assert developed_source("bfs", _step_params(closure="mixing_length"), 200.0) is None
+    assert developed_source("bfs", _step_params(), 104.0) is None
+    assert developed_source("bfs", _step_params(resolution=40), 200.0) is None
+    assert developed_source("bfs", _step_params(initial_state="rest"), 200.0) is None
+    assert developed_source("bfs-laminar", _step_params(), 200.0) is None
+    with pytest.raises(UserError, match="closure=mixing_length, not sps"):
+        developed_source("bfs", _step_params(closure="mixing_length",
+                                             initial_state="developed"), 200.0)
+
+
+def test_a_run_from_the_shipped_state_has_its_recirculation_at_once(tmp_path):
+    """The default step from its shipped developed state (t = 100) for 0.6 time units. From
+    rest, no reattachment can lie beyond the distance the separated shear layer has
+    travelled, about U t = 0.6 = 1.8 h (h = 1/3). Started from the developed state (its
+    run's long-time mean is 5.65 h, docs/results.md §6), the mean reattachment over those
+    0.6 units lies beyond 4 h: 6.22 h measured. The bound is 2.2 h above what a start from
+    rest can reach, and leaves 2.2 h below the measured value for the scatter of a chaotic
+    trajectory's short mean. The clock starts at the state's time, the summary names it,
+    and the averaging starts ``relaxation_time`` (here 0.2) after it."""
+    r = tisph.run("bfs", t_end=100.6, params={"relaxation_time": 0.2}, out=tmp_path / "run",
+                  render=False, quiet=True)
+    start = r.summary["init_from"]
+    assert start["source"].endswith("bfs-r30") and start["without_source"] == 0
+    assert start["source_time"] == pytest.approx(100.0, abs=0.01)
+    assert r.metrics["averaging_start"] >= start["source_time"] + 0.2 - 1e-9
+    assert r.metrics["reattachment_length"] > 4.0
+
+
+def test_a_developed_start_of_another_set_up_is_refused_in_one_line(tmp_path):
+    """``--set initial_state=developed`` for a set-up the shipped state is not of: exit
+    status 2, one line naming the parameter, no output folder."""
+    out = tmp_path / "out"
+    r = _cli("bfs", "--set", "initial_state=developed", "--set", "closure=none",
+             "--out", str(out))
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "closure=none, not sps" in lines[0], lines
+    assert not out.exists()

@@ -235,12 +235,15 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
     estimate = scene.estimate(t_end) if checkpoint is None else None
     model = build_model(scene)
     start = None
-    if opts.init_from is not None and checkpoint is None:
+    source = opts.init_from
+    if source is None and checkpoint is None:
+        source = scene.initial_state_source(t_end)  # a developed state the scene ships
+    if source is not None and checkpoint is None:
         from tisph.app.init_from import initial_state
 
-        start = initial_state(scene, model, opts.init_from)  # refused before any output
+        start = initial_state(scene, model, source)  # refused before any output
         if not t_end > start["source_time"]:
-            raise UserError(f"--init-from {opts.init_from}: its state is at t = "
+            raise UserError(f"--init-from {source}: its state is at t = "
                             f"{start['source_time']:g}, past --t-end {t_end:g}; give a later "
                             "--t-end", param="t_end")
     if checkpoint is not None:
@@ -293,6 +296,10 @@ def _advance(scene, model, t_end, opts, run_dir, guard, checkpoint, estimate,
 
         print(f"tisph {scene.name}: {model.state.n} particles, t_end={t_end:g}; {estimate}",
               file=sys.stderr)
+        if start is not None:
+            print(f"tisph {scene.name}: starting from the state at t = "
+                  f"{start['source_time']:g} of {start['source']} ({start['set']} fluid "
+                  "particles interpolated from it)", file=sys.stderr)
     s = execute(scene, sim, opts, session, run_dir,
                 guard.stop if guard is not None else None, movie_missing, watch)
     return RunResult(s, run_dir, scene, sim)

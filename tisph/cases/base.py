@@ -171,7 +171,8 @@ class Scene(abc.ABC):
     - ``render_slice``: the plane a 3D run's pictures show, ``"x=…"``, ``"y=…"`` or ``"z=…"``
       in domain coordinates (None: the mid-plane normal to z);
     - :meth:`check_t_end` (refuse an end time the scene cannot use), :meth:`estimate` (a
-      run-time estimate printed before the run), :meth:`callbacks` (the scene's samplers),
+      run-time estimate printed before the run), :meth:`initial_state_source` (a shipped
+      developed state to start from), :meth:`callbacks` (the scene's samplers),
       :meth:`metrics` and :meth:`finish` (end-of-run metrics and analysis files),
       :meth:`metrics_from_arrays` and :meth:`analyze` (``tisph analyze`` from saved output),
       :meth:`reference_error` (the error ``tisph bench accuracy`` reports),
@@ -251,6 +252,12 @@ class Scene(abc.ABC):
 
     def estimate(self, t_end: float) -> str | None:
         """A one-line run-time estimate printed before a long run, or None."""
+        return None
+
+    def initial_state_source(self, t_end: float) -> str | None:
+        """The run folder a fresh run to ``t_end`` starts from when no ``--init-from`` is
+        given: a developed state shipped with the scene, taken as ``--init-from`` takes a run
+        (``app/init_from.py``). None, the default: the scene's own initial state."""
         return None
 
     def callbacks(self, sim, out_dir) -> list:

@@ -99,9 +99,10 @@ class BackwardFacingStep(Scene):
     defaults_override = {"density_band": 0.05, "background_pressure": 0.01, "closure": "sps",
                          "viscosity": "cleary"}
     metrics_doc = STEP_METRICS
-    # long enough to average over a stationary window after the measured transient (t = 100):
-    # 916 s on a 2-core AMD EPYC (measured, docs/results.md section 6)
-    t_end_default = 150.0
+    # from the developed state at t = 100 (initial_state=auto, cases/bfs/developed.py), a
+    # window of 95 time units after its relaxation; from rest, the measured transient
+    # (t = 100) first
+    t_end_default = 200.0
     reference_velocity = 1.0
     energy_source = True
     panel_interval = 8.0
@@ -147,6 +148,12 @@ class BackwardFacingStep(Scene):
         if st >= 0 and st >= t_end:
             raise UserError(f"--set averaging_start={st} is not before --t-end {t_end}; "
                             "average over a window that ends after it starts")
+
+    def initial_state_source(self, t_end: float) -> str | None:
+        """The shipped developed state, under ``initial_state`` (``cases/bfs/developed.py``)."""
+        from tisph.cases.bfs.developed import developed_source
+
+        return developed_source(self.name, self.params, t_end)
 
     def set_resolution(self, resolution, particles) -> None:
         """``--particles 40k|160k|360k`` are the paper's N = 40,062 / 160,122 / 360,482."""
@@ -396,19 +403,36 @@ class BackwardFacingStep(Scene):
         from tisph.services.analysis.stats import statistically_steady
 
         mf = sim.scene_state.mean_field
-        if len(mf.probe_t) < 20:
-            return 0.0
+        if len(mf.probe_t) < 20:  # too short to judge: all of it, less a relaxation
+            late = self.relaxed_after(sim)
+            return late if mf.probe_t and mf.probe_t[-1] > late else self.started_at(sim)
         t = np.asarray(mf.probe_t)
         u = np.asarray(mf.probe_u)
+        origin = self.started_at(sim)  # the record's origin
         starts = []
         for k in range(u.shape[1]):
             try:
                 res = statistically_steady(t, u[:, k])
             except ValueError:  # too short a record to judge: average the second half
                 res = {}
-            starts.append(res["t_start"] if res.get("steady") else 0.5 * t[-1])
-        start = max(float(max(starts)), self.params["transient_time"])
-        return min(start, 0.75 * float(t[-1]))
+            starts.append(res["t_start"] if res.get("steady")
+                          else origin + 0.5 * (t[-1] - origin))
+        start = max(float(max(starts)), self.params["transient_time"],
+                    self.relaxed_after(sim))
+        return min(start, origin + 0.75 * (float(t[-1]) - origin))
+
+    @staticmethod
+    def started_at(sim) -> float:
+        """The time the run started at: 0, or the time of the state it started from."""
+        start = sim.records.get("init_from")
+        return float(start[0]["source_time"]) if start else 0.0
+
+    def relaxed_after(self, sim) -> float:
+        """The earliest averaging start of a run started from another state: that state's
+        time plus ``relaxation_time`` (0 for a run from the scene's own initial state)."""
+        if not sim.records.get("init_from"):
+            return 0.0
+        return self.started_at(sim) + self.params["relaxation_time"]
 
     def finish(self, sim, run_dir, watch=None) -> dict:
         """Reattachment, separation points, profiles, streamlines; files into ``run_dir``."""

@@ -71,7 +71,10 @@ class ProgressBar:
         if self.bar is None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=round(self.t_end, 6), unit="t", file=sys.stderr,
+            # a run started from another state's time (--init-from, resume) counts its
+            # rate and time left from there
+            self.bar = tqdm(total=round(self.t_end, 6), initial=round(sim.time, 6),
+                            unit="t", file=sys.stderr,
                             bar_format="{l_bar}{bar}| t={n:.3f}/{total:.3f} [{elapsed}<"
                             "{remaining}{postfix}]", dynamic_ncols=True)
             self.it0 = None

@@ -100,6 +100,9 @@ def write_checkpoint(path, sim, scene, previous=None) -> None:
             f.attrs["scene"] = scene.name
             f.attrs["params"] = json.dumps(scene.params, default=str)
             f.attrs["precision"] = "f32" if arrays["x"].dtype == np.float32 else "f64"
+            if sim.records.get("init_from"):  # the state the run started from: a resumed
+                # run averages after the same relaxation and records the same source
+                f.attrs["init_from"] = json.dumps(sim.records["init_from"][0], default=str)
             blobs = f.create_group("objects")
             for key, d in extra.items():
                 _store(blobs, key, d)
@@ -231,6 +234,8 @@ def restore(sim, ck: dict) -> None:
     sim.iteration = int(a["iteration"])
     sim.particle_steps = int(a["particle_steps"])
     sim.wall_seconds = float(a["wall_seconds"])
+    if "init_from" in a:
+        sim.records["init_from"] = [json.loads(a["init_from"])]
     objs = dict(_stateful(sim))
     for key, d in ck["objects"].items():
         if key in objs:
