@@ -6,8 +6,9 @@ over the same window).
 
 For each run: the batches whose start lies in [from, to) are averaged (they span equal times),
 x_R/h is taken from that average (Ting et al. 2006 Sec. 6: the zero of mean u along the first
-grid row above the lower wall), and the 95 % batch-means interval from the batches' own x_R/h,
-with the window's stationarity test on them (a trend, and first half against second half).
+grid row above the lower wall), and the 95 % interval from the batches' own x_R/h with their
+serial correlation, as a run reports it, with the window's stationarity test on them (a trend,
+and first half against second half; ``services/analysis/stats.py``).
 """
 
 import argparse
@@ -21,11 +22,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tisph.cases import get_scene  # noqa: E402
 from tisph.cases.base import upgrade_params  # noqa: E402
-from tisph.cases.bfs.reattachment import (  # noqa: E402
-    batch_means_interval,
-    mean_reattachment_length,
+from tisph.cases.bfs.reattachment import mean_reattachment_length  # noqa: E402
+from tisph.services.analysis.stats import (  # noqa: E402
+    correlated_mean_interval,
+    stationarity,
 )
-from tisph.services.analysis.stats import stationarity  # noqa: E402
 from tisph.services.io.jsonfile import load_json  # noqa: E402
 
 
@@ -52,11 +53,9 @@ def window_reattachment(run_dir: Path, t_from: float, t_to: float, merge: int = 
               for k in range(0, len(us) - merge + 1, merge)]
     vals = np.array([mean_reattachment_length(xs, ys, b, m, h) for b, m in groups])
     vals = vals[np.isfinite(vals)]
-    ci = batch_means_interval(vals, n_batches=len(vals))
-    d = vals - vals.mean()
-    lag1 = float(np.sum(d[1:] * d[:-1]) / np.sum(d * d)) if len(vals) > 2 else float("nan")
+    ci = correlated_mean_interval(vals)  # the interval the run itself reports
     return {"run": run_dir.name, "window": [t_from, t_to], "batches": len(us),
-            "merged_batches": len(vals), "lag1_autocorrelation": lag1,
+            "merged_batches": len(vals), "lag1_autocorrelation": ci["lag1"],
             "reattachment_length": float(xr), "interval": float(ci["half_width"]),
             "stationarity": stationarity(vals)}
 
@@ -73,8 +72,8 @@ def main() -> None:
         w = window_reattachment(r, a.t_from, a.t_to, a.merge)
         print(f"{w['run']}: x_R/h = {w['reattachment_length']:.3f} ± {w['interval']:.3f} "
               f"over t {a.t_from:g}-{a.t_to:g} ({w['batches']} batches, "
-              f"{w['merged_batches']} after merging {a.merge}; lag-1 autocorrelation of the "
-              f"batch values {w['lag1_autocorrelation']:+.2f}); {_verdict(w['stationarity'])}")
+              f"{w['merged_batches']} after merging {a.merge}; lag-1 correlation of the batch "
+              f"values {w['lag1_autocorrelation']:.2f}); {_verdict(w['stationarity'])}")
 
 
 def _verdict(st: dict) -> str:

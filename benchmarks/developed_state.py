@@ -1,9 +1,9 @@
 """Reduce a run's state to the developed state a scene ships (``tisph/cases/bfs/developed.py``).
 
 The snapshot of ``RUN`` nearest ``--time`` is rewritten with only what a start from it reads
-(``tisph/app/init_from.py``: position, kind, mass, density, velocity, and the closure's k and
-ε where the run carries them), gzip-compressed, next to a copy of the run's ``scene.json``
-that also records the state's time (``state_time``)::
+(``tisph/app/init_from.py``: position, kind, identity, mass, density, velocity, inflow
+target, and the closure's k and ε where the run carries them), gzip-compressed, next to a
+copy of the run's ``scene.json`` that also records the state's time (``state_time``)::
 
     python -m tisph bfs --arch cpu --set initial_state=rest --t-end 300 --out RUN --no-movie
     python benchmarks/developed_state.py RUN --time 100 --out tisph/cases/bfs/developed/bfs-r30
@@ -20,8 +20,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-#: the fields a start from another state reads, where the run has them
-KEPT = ("x", "kind", "m", "rho", "v", "turbulent_kinetic_energy", "dissipation_rate")
+#: the fields a start from another state reads, where the run has them (``CARRIED`` of
+#: ``tisph/app/init_from.py``: a start of the same particles takes them as they are)
+KEPT = ("x", "kind", "pid", "m", "rho", "v", "inlet_target_velocity",
+        "turbulent_kinetic_energy", "dissipation_rate")
 
 
 def nearest_snapshot(run: Path, time: float) -> tuple[Path, float]:

@@ -108,42 +108,59 @@ def _step_params(**sets) -> dict:
 
 def test_the_default_step_starts_from_its_shipped_state_only_for_its_own_set_up():
     """``initial_state=auto`` (``cases/bfs/developed.py``): the shipped state is the default
-    step's at t = 100, so a default run to t = 200 starts from it; so does one that differs
+    step's at t = 200, so a default run to t = 300 starts from it; so does one that differs
     only in how it is analysed (batch_span). A run of another closure, or one that ends
-    before the state's time plus its relaxation (104 < 100 + 5), starts from rest; so does
+    before the state's time plus its relaxation (204 < 200 + 5), starts from rest; so does
     ``initial_state=rest``. ``initial_state=developed`` with another closure is refused,
     naming the parameter that differs."""
     from tisph.base.errors import UserError
     from tisph.cases.bfs.developed import DEVELOPED_RUN, developed_metadata, developed_source
 
-    assert developed_metadata()["state_time"] == pytest.approx(100.0, abs=0.01)
+    assert developed_metadata()["state_time"] == pytest.approx(200.0, abs=0.01)
     shipped = str(DEVELOPED_RUN)
-    assert developed_source("bfs", _step_params(), 200.0) == shipped
-    assert developed_source("bfs", _step_params(batch_span=1.0), 200.0) == shipped
-    assert developed_source("bfs", _step_params(closure="mixing_length"), 200.0) is None
-    assert developed_source("bfs", _step_params(), 104.0) is None
-    assert developed_source("bfs", _step_params(resolution=40), 200.0) is None
-    assert developed_source("bfs", _step_params(initial_state="rest"), 200.0) is None
-    assert developed_source("bfs-laminar", _step_params(), 200.0) is None
+    assert developed_source("bfs", _step_params(), 300.0) == shipped
+    assert developed_source("bfs", _step_params(batch_span=1.0), 300.0) == shipped
+    assert developed_source("bfs", _step_params(closure="mixing_length"), 300.0) is None
+    assert developed_source("bfs", _step_params(), 204.0) is None
+    assert developed_source("bfs", _step_params(resolution=40), 300.0) is None
+    assert developed_source("bfs", _step_params(initial_state="rest"), 300.0) is None
+    assert developed_source("bfs-laminar", _step_params(), 300.0) is None
     with pytest.raises(UserError, match="closure=mixing_length, not sps"):
         developed_source("bfs", _step_params(closure="mixing_length",
-                                             initial_state="developed"), 200.0)
+                                             initial_state="developed"), 300.0)
 
 
 def test_a_run_from_the_shipped_state_has_its_recirculation_at_once(tmp_path):
-    """The default step from its shipped developed state (t = 100) for 0.6 time units. From
+    """The default step from its shipped developed state (t = 200) for 0.6 time units. From
     rest, no reattachment can lie beyond the distance the separated shear layer has
     travelled, about U t = 0.6 = 1.8 h (h = 1/3). Started from the developed state (its
-    run's long-time mean is 5.65 h, docs/results.md §6), the mean reattachment over those
-    0.6 units lies beyond 4 h: 6.22 h measured. The bound is 2.2 h above what a start from
-    rest can reach, and leaves 2.2 h below the measured value for the scatter of a chaotic
-    trajectory's short mean. The clock starts at the state's time, the summary names it,
-    and the averaging starts ``relaxation_time`` (here 0.2) after it."""
-    r = tisph.run("bfs", t_end=100.6, params={"relaxation_time": 0.2}, out=tmp_path / "run",
+    run's mean over t = 205–300 is 5.50 h, docs/results.md §6), the mean reattachment over
+    those 0.6 units lies beyond 4 h: 2.2 h above what a start from rest can reach, and 1.5 h
+    below that mean for the scatter of a short mean (the run's instantaneous x_R has a
+    standard deviation of 0.57 h over t = 205–300). The state is of this run's particles,
+    so every one is taken as it is (``mode`` particles: the first step's positions are the
+    state's), the clock starts at the state's time, and the averaging starts
+    ``relaxation_time`` (0.2) after it."""
+    import h5py
+
+    from tisph.cases.bfs.developed import DEVELOPED_RUN
+
+    r = tisph.run("bfs", t_end=200.6, params={"relaxation_time": 0.2}, out=tmp_path / "run",
+                  render=False, quiet=True, max_steps=1)
+    snap = next((DEVELOPED_RUN / "snapshots").glob("snap_*.h5"))
+    with h5py.File(snap, "r") as f:
+        x_state, kind_state, pid_state = f["x"][()], f["kind"][()], f["pid"][()]
+    now = r.sim.model.state.to_numpy(["x", "pid"])  # reordered by cell: matched by identity
+    x_run = now["x"][np.argsort(now["pid"])]
+    order = np.argsort(pid_state)
+    moved = np.abs(x_run - x_state[order])[kind_state[order] == FLUID].max()
+    assert r.summary["init_from"]["mode"] == "particles"
+    assert moved < 2.5 * 1e-3  # one step: |v| dt < 2.5 U x 1e-3
+    r = tisph.run("bfs", t_end=200.6, params={"relaxation_time": 0.2}, out=tmp_path / "run2",
                   render=False, quiet=True)
     start = r.summary["init_from"]
     assert start["source"].endswith("bfs-r30") and start["without_source"] == 0
-    assert start["source_time"] == pytest.approx(100.0, abs=0.01)
+    assert start["source_time"] == pytest.approx(200.0, abs=0.01)
     assert r.metrics["averaging_start"] >= start["source_time"] + 0.2 - 1e-9
     assert r.metrics["reattachment_length"] > 4.0
 

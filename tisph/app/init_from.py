@@ -16,6 +16,16 @@ velocities the scene gives them, the inflow buffer its prescribed ones, spares s
 A fluid target with no source fluid within 2 h_s (a region the source did not cover) keeps
 the scene's own initial state, and is counted.
 
+**The same particles.** A source of the same particle count and spacing whose walls stand
+where this run's do (a run of the same set-up at the same resolution, such as the developed
+state a scene ships) is taken as it is: every particle's position, kind, identity, mass,
+density, velocity and inflow target (:data:`CARRIED`), not interpolated onto a fresh
+lattice. This keeps the particles' disorder. It matters: a fresh lattice's regular
+arrangement mixes less than a disordered one, and the default step's bubble started from
+its developed state on a fresh lattice grew from 6.5 to 7.7 h and took 100 time units to
+fall back to its long-time 5.6 h (``docs/results.md`` §6), the same transient a start from
+rest has.
+
 The source is the run's newest snapshot (all particle fields), else its checkpoint. It is
 refused, in one line with exit status 2, when it is missing or unreadable, from another
 scene, in another dimension, or of another geometry (other solids or periodic axes).
@@ -29,10 +39,14 @@ from pathlib import Path
 import numpy as np
 
 from tisph.base.errors import UserError
-from tisph.engine.fields.state import FLUID
+from tisph.engine.fields.kinds import FLUID, WALL
 
 #: the fields a target takes from the source, where both runs carry them
 INTERPOLATED = ("v", "rho", "turbulent_kinetic_energy", "dissipation_rate")
+
+#: the fields a source of the same particles hands over as they are, where both carry them
+CARRIED = ("x", "kind", "pid", "m", "rho", "v", "inlet_target_velocity",
+           "turbulent_kinetic_energy", "dissipation_rate")
 
 
 def load_source(run_dir) -> tuple[dict, dict, float]:
@@ -122,12 +136,40 @@ def shepard(src_x: np.ndarray, src_volume: np.ndarray, values: dict, h: float,
     return out, found
 
 
+def same_particles(arrays: dict, meta: dict, model) -> bool:
+    """Is the source made of this run's particles: the same count and spacing, and every
+    wall particle where this run has one (positions compared as sets, to 1e-6 dx)?"""
+    st = model.state
+    if len(arrays["x"]) != st.n or not np.isclose(float(meta.get("dx", -1.0)), model.dx,
+                                                  rtol=1e-12, atol=0.0):
+        return False
+    now = st.to_numpy(["x", "kind"])
+
+    def walls(x, kind):
+        w = np.asarray(x, float)[np.asarray(kind) == WALL]
+        return w[np.lexsort(w.T[::-1])]
+
+    mine, theirs = walls(now["x"], now["kind"]), walls(arrays["x"], arrays["kind"])
+    return mine.shape == theirs.shape and bool(
+        np.all(np.abs(mine - theirs) <= 1e-6 * model.dx))
+
+
 def initial_state(scene, model, run_dir) -> dict:
-    """Overwrite ``model``'s fluid particles with the source run's state, interpolated;
-    a one-line account of it (source time, particles set, particles left without source)."""
+    """Overwrite ``model``'s fluid particles with the source run's state: its particles
+    as they are when they are this run's (:func:`same_particles`), else interpolated; a
+    one-line account of it (source time, particles set, particles left without source, and
+    ``mode``: ``particles`` or ``interpolated``)."""
     arrays, meta, t_src = load_source(run_dir)
     check_compatible(scene, model, meta, run_dir)
     kind = np.asarray(arrays["kind"])
+    if same_particles(arrays, meta, model):
+        st = model.state
+        names = [k for k in CARRIED if k in arrays and st.has(k)]
+        now = st.to_numpy(names)
+        st.from_numpy({k: np.asarray(arrays[k]).astype(now[k].dtype) for k in names})
+        n_fluid = int((kind == FLUID).sum())
+        return {"source": str(run_dir), "source_time": t_src, "source_particles": n_fluid,
+                "fields": names, "set": n_fluid, "without_source": 0, "mode": "particles"}
     src = kind == FLUID
     if not src.any():
         raise UserError(f"--init-from {run_dir}: its state has no fluid particles",
@@ -150,4 +192,5 @@ def initial_state(scene, model, run_dir) -> dict:
         update[k] = a
     st.from_numpy(update)
     return {"source": str(run_dir), "source_time": t_src, "source_particles": int(src.sum()),
-            "fields": names, "set": int(found.sum()), "without_source": int((~found).sum())}
+            "fields": names, "set": int(found.sum()), "without_source": int((~found).sum()),
+            "mode": "interpolated"}

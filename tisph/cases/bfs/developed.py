@@ -2,16 +2,17 @@
 
 From rest, the default step takes until t ≈ 100 to develop: the reattachment's batch means
 trend until then (``docs/results.md`` §6), so a run that averages only after its own
-transient spends two thirds of its time getting there. The package ships the default run's
-state at t = 100 (``developed/bfs-r30``: a ``scene.json`` and one snapshot of the fluid's
-position, mass, density and velocity), made by::
+transient spends most of its time getting there. The package ships the default run's state
+at t = 200, well past that transient (``developed/bfs-r30``: a ``scene.json`` and one
+snapshot of every particle's position, kind, identity, mass, density, velocity and inflow
+target), made by::
 
-    python -m tisph bfs --arch cpu --set initial_state=rest --t-end 100 --out DIR --no-movie
+    python -m tisph bfs --arch cpu --set initial_state=rest --t-end 300 --out DIR --no-movie
+    python benchmarks/developed_state.py DIR --time 200 --out tisph/cases/bfs/developed/bfs-r30
 
-and reduced by ``benchmarks/developed_state.py``. A run starts from it as ``--init-from``
-starts from a run (``app/init_from.py``: the fluid takes its velocity and density by Shepard
-interpolation onto the run's own fresh lattice) and averages only after ``relaxation_time``
-past it, while the fresh lattice's particles take the disorder of the developed flow.
+A run starts from it as ``--init-from`` starts from a run of the same particles
+(``app/init_from.py``: the particles as they are, their disorder included) and averages
+only after ``relaxation_time`` past it.
 
 ``initial_state`` chooses:
 

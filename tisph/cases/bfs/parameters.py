@@ -51,13 +51,14 @@ STEP_PARAMETERS = {
                              "the probes' steadiness check and transient_time, at most "
                              "3/4 of the run", min=-1.0),
     "initial_state": Param("auto", "start from the default step's developed state at "
-                           "t = 100 shipped with tisph (developed), from the scene's own "
+                           "t = 200 shipped with tisph (developed), from the scene's own "
                            "initial state (rest), or from the first where the run's set-up "
                            "is the default one (auto; cases/bfs/developed.py)", "choice",
                            ("auto", "developed", "rest")),
     "relaxation_time": Param(5.0, "after a start from another state (initial_state or "
                              "--init-from), the averaging starts no earlier than this "
-                             "long after it, while the fresh lattice relaxes", min=0.0),
+                             "long after it, while the rates and wall values it does not "
+                             "carry settle", min=0.0),
     "transient_time": Param(100.0, "the automatic averaging start is no earlier than this: "
                             "the default run's measured transient (its reattachment's "
                             "batch means trend until t = 100, docs/results.md)", min=0.0),

@@ -99,10 +99,9 @@ class BackwardFacingStep(Scene):
     defaults_override = {"density_band": 0.05, "background_pressure": 0.01, "closure": "sps",
                          "viscosity": "cleary"}
     metrics_doc = STEP_METRICS
-    # from the developed state at t = 100 (initial_state=auto, cases/bfs/developed.py), a
-    # window of 95 time units after its relaxation; from rest, the measured transient
-    # (t = 100) first
-    t_end_default = 200.0
+    # from the developed state at t = 200 (initial_state=auto, cases/bfs/developed.py), a
+    # window of 95 time units after its relaxation; from rest, the same end time
+    t_end_default = 300.0
     reference_velocity = 1.0
     energy_source = True
     panel_interval = 8.0
