@@ -30,6 +30,7 @@ def main() -> None:
     cmd = [sys.executable, "-m", "tisph", "bfs", "--resolution", str(a.resolution),
            "--t-end", str(a.t_end), "--out", str(out), "--force", "--quiet", "--no-render",
            "--set", f"averaging_start={a.t_end / 3:g}", "--set", "batch_span=10",
+           "--set", "initial_state=rest",  # from rest: the whole run, transient included
            "--snapshot-every", str(a.t_end / 10)]
     if a.threads:
         cmd += ["--threads", str(a.threads)]
