@@ -49,6 +49,19 @@ def test_a_fixed_dt_run_takes_the_estimated_steps_exactly():
     assert r.summary["steps"] == 39
 
 
+def test_the_default_step_is_estimated_from_its_shipped_state():
+    """The default step starts from the developed state it ships (t = 200) and runs to
+    t = 300: measured, 103,039 steps (``python -m tisph bfs --arch cpu``, docs/results.md §6).
+    The estimate steps the 100 units from the state, not 300 from rest (which would be about
+    3 × 103,039). Its time step is the CFL limit at the reference speed; the run's own
+    largest speed varies by a few per cent, so the count is held to 5 % of the measured one
+    (it predicts 102,170: 0.8 % short)."""
+    e = estimate("bfs", min_seconds=0.1)
+    assert e["t_start"] == pytest.approx(200.0, abs=0.01) and e["start_from"]
+    assert e["steps"] == pytest.approx(103_039, rel=0.05)
+    assert "start           t = 200" in format_estimate(e)
+
+
 def test_the_error_law_the_target_and_the_recorded_rate_from_sweep_rows(tmp_path):
     """Three rows of Poiseuille at t = 0.05, dt = 1.3e-3, on the law error = 0.5·dx exactly
     (dx = 1/8, 1/16, 1/32: the channel's dx is 1/resolution), recorded on this CPU at this

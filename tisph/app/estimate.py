@@ -217,9 +217,17 @@ def estimate(scene_name: str, *, resolution: float | None = None,
     except ValueError as exc:
         raise UserError(f"scene {scene.name}: {exc}") from None
     n = len(built.particles["x"])
-    cal = calibrate(scene, opts, t_final, min_seconds=min_seconds)
-    steps = fixed_dt_steps(t_final, cal["dt"]) if cal["exact"] else \
-        math.ceil(t_final / cal["dt"] - 1e-9)
+    # a run that starts from a state the scene ships steps only from that state's time
+    shipped = scene.initial_state_source(t_final)
+    t_start = 0.0
+    if shipped is not None:
+        from tisph.app.init_from import source_time
+
+        t_start = source_time(shipped)
+    span = t_final - t_start
+    cal = calibrate(scene, opts, span, min_seconds=min_seconds)
+    steps = fixed_dt_steps(span, cal["dt"]) if cal["exact"] else \
+        math.ceil(span / cal["dt"] - 1e-9)
     paths = [Path(p) for p in rows] if rows else \
         [Path(p) for pat in DEFAULT_ROWS for p in sorted(glob.glob(pat))]
     all_rows, used = load_rows(paths)
@@ -235,7 +243,8 @@ def estimate(scene_name: str, *, resolution: float | None = None,
     mine = next((m for m in models if _matches(scene, m, settings) and m.error is not None),
                 None)
     out = {
-        "scene": scene.name, "t_end": t_final, "resolution": scene.params.get("resolution"),
+        "scene": scene.name, "t_end": t_final, "t_start": t_start, "start_from": shipped,
+        "resolution": scene.params.get("resolution"),
         "precision": precision, "arch": arch, "threads": threads, "cpu": cpu,
         "particles": n, "dx": float(built.dx), "dt": cal["dt"],
         "dt_limited_by": cal["dt_limited_by"], "dt_criteria": cal["criteria"],
@@ -265,6 +274,8 @@ def format_estimate(e: dict) -> str:
     lines = [
         f"{e['scene']}: resolution {e['resolution']}, t_end {e['t_end']:g}, {e['precision']}, "
         f"{e['arch']}, threads {e['threads'] or 'default'}; {e['cpu']}",
+        *([f"  start           t = {e['t_start']:g}, the state the scene ships "
+           f"({e['start_from']})"] if e.get("start_from") else []),
         f"  particles       {e['particles']:,} (dx {e['dx']:.4g})",
         f"  time step       {e['dt']:.4g} ({how}; criteria: {crit})",
         f"  steps           {e['steps']:,}{'' if e['steps_exact'] else ' (about)'}",

@@ -78,6 +78,20 @@ def load_source(run_dir) -> tuple[dict, dict, float]:
     return ck["state"], meta, float(ck["attrs"]["time"])
 
 
+def source_time(run_dir) -> float:
+    """The time of the newest state of ``run_dir`` (a run starts from it there), read from
+    its newest snapshot's attributes alone; 0 when it has none."""
+    import h5py
+
+    from tisph.services.io.snapshots import list_snapshots
+
+    snaps = list_snapshots(run_dir)
+    if not snaps:
+        return 0.0
+    with h5py.File(snaps[-1], "r") as f:
+        return float(f.attrs.get("time", 0.0))
+
+
 def check_compatible(scene, model, meta: dict, run_dir) -> None:
     """The source must be a run of the same scene, dimension and geometry."""
     if meta["scene"] != scene.name:

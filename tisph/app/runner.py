@@ -246,6 +246,8 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
             raise UserError(f"--init-from {source}: its state is at t = "
                             f"{start['source_time']:g}, past --t-end {t_end:g}; give a later "
                             "--t-end", param="t_end")
+        if estimate is not None:  # the run steps from the state's time on
+            estimate = scene.estimate(t_end - start["source_time"])
     if checkpoint is not None:
         ck = checkpoint[0]
         if model.state.n != len(ck["state"]["x"]):

@@ -251,7 +251,8 @@ class Scene(abc.ABC):
         return None
 
     def estimate(self, t_end: float) -> str | None:
-        """A one-line run-time estimate printed before a long run, or None."""
+        """A one-line run-time estimate printed before a long run, or None: of stepping
+        ``t_end`` time units (a run from another state's time is given the span it steps)."""
         return None
 
     def initial_state_source(self, t_end: float) -> str | None:
