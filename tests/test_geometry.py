@@ -393,3 +393,46 @@ def test_layout_square_cylinder_channel():
         lay.particles(1.0)
     with pytest.raises(ValueError, match="does not exist"):
         lay.add_walls(geo.walls_inside(cyl, dx, nl), body=5)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_solid_obstacle_keeps_every_node(dim):
+    """A square (cube) of side 0.5 at dx = 0.05 holds 10 nodes along each axis: with 3
+    layers it is hollow, 10^d − 4^d nodes (the inner 4^d lie deeper than 3 dx), and
+    ``solid`` keeps all 10^d, the deepest the 2^d central nodes, 4.5 dx = 0.225 from
+    every face; unit normals throughout."""
+    dx, nl = 0.05, 3
+    cube = geo.Box([1.0] * dim, [1.5] * dim)
+    assert len(geo.walls_inside(cube, dx, nl)) == 10 ** dim - 4 ** dim
+    w = geo.walls_inside(cube, dx, nl, solid=True)
+    assert len(w) == 10 ** dim
+    assert w.depth.max() == pytest.approx(4.5 * dx)
+    np.testing.assert_allclose(np.linalg.norm(w.normal, axis=1), 1.0)
+
+
+def test_layout_lattice_order():
+    """A square duct of side 1 and length 0.3 at dx = 0.1, periodic along x, its square
+    wall frame 2 layers thick, all on one lattice of 3 × 14 × 14 nodes: 3 · 10² = 300 fluid
+    and 3 (14² − 10²) = 288 wall particles, every node one or the other. In lattice order
+    the particles are that lattice's nodes in its order (fluid and walls interleaved, the
+    kinds where the node lies in the duct); in group order the fluid comes first."""
+    dx, nl = 0.1, 2
+    duct = geo.Box([0.0, 0.0, 0.0], [0.3, 1.0, 1.0])
+    grid = geo.lattice([0.0, -0.2, -0.2], [0.3, 1.2, 1.2], dx)
+    assert len(grid) == 588
+    layouts = {}
+    for order in ("lattice", "groups"):
+        lay = geo.Layout(dx, order=order)
+        lay.add_fluid(geo.fill(duct, dx, grid=grid))
+        lay.add_walls(geo.walls_around(duct, dx, nl, open=["-x", "+x"], corners="square",
+                                       grid=grid))
+        layouts[order] = lay
+    parts = layouts["lattice"].particles(1.0)
+    np.testing.assert_array_equal(parts["x"], grid)
+    np.testing.assert_array_equal(parts["kind"],
+                                  np.where(duct.inside(grid), FLUID, WALL).astype(np.int32))
+    np.testing.assert_array_equal(layouts["lattice"].body, np.where(duct.inside(grid), -1, 0))
+    kind = layouts["groups"].kind
+    assert np.all(kind[:300] == FLUID) and np.all(kind[300:] == WALL) and len(kind) == 588
+    with pytest.raises(ValueError, match="order"):
+        geo.Layout(dx, order="sorted")

@@ -14,13 +14,14 @@ and its normal, the unit vector from the particle to that point (out of the wall
 fluid). A wall is made of the solid nodes whose depth is less than ``layers`` dx (round
 corners), or, around a box, of the solid nodes within ``layers`` dx of it along every axis
 (square corners: the full frame a lattice tank is usually given; the corner blocks' depths
-then reach √d layers). With layers ≥ 2h/dx (the scenes' rule) every fluid particle near a flat
-wall sees a full kernel support of fluid and wall particles, as the generalised wall needs
-(Adami, Hu & Adams 2012).
+then reach √d layers); inside a solid obstacle, of all its nodes. With layers ≥ 2h/dx (the
+scenes' rule) every fluid particle near a flat wall sees a full kernel support of fluid and
+wall particles, as the generalised wall needs (Adami, Hu & Adams 2012).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -150,12 +151,14 @@ def walls_around(shape: Shape, dx: float, layers: int, open: Sequence[str] = (),
     return _band(x, shape, width, solid_inside=False, square=corners == "square")
 
 
-def walls_inside(shape: Shape, dx: float, layers: int, origin=None, grid=None) -> Walls:
+def walls_inside(shape: Shape, dx: float, layers: int, origin=None, grid=None,
+                 solid: bool = False) -> Walls:
     """``layers`` of wall particles inside ``shape``, an obstacle in the fluid (a square or
     circular cylinder, a polygon, a closed mesh); nodes deeper than the layers are left out
-    (a hollow body: they would see no fluid). Normals point out of the obstacle. ``grid``:
-    the nodes to choose from, in their order (a case's own lattice)."""
-    width = _check_layers(layers) * dx
+    (a hollow body: they would see no fluid), or, with ``solid``, kept (every node inside,
+    a body of solid wall lattice). Normals point out of the obstacle. ``grid``: the nodes to
+    choose from, in their order (a case's own lattice)."""
+    width = math.inf if solid else _check_layers(layers) * dx
     x = nodes(*shape.bounds(), dx, origin) if grid is None else _grid(grid, shape.dim)
     return _band(x, shape, width, solid_inside=True)
 
@@ -182,13 +185,21 @@ def channel_walls(box: Box, dx: float, layers: int, axis: int = 1, origin=None,
 class Layout:
     """The particles of a case, gathered group by group: fluid fills and wall groups, each
     wall group one solid body (an integer id, 0, 1, …, for
-    :class:`tisph.services.analysis.body_force.BodyForces`) unless told to join an earlier one."""
+    :class:`tisph.services.analysis.body_force.BodyForces`) unless told to join an earlier one.
+    ``order``: "groups" gives the particles group by group, in the order added; "lattice"
+    in the order of their lattice nodes, the first axis slowest and the last fastest (the
+    order of one :func:`~tisph.services.geometry.arrays.lattice` over them all, fluid and
+    walls interleaved)."""
 
-    def __init__(self, dx: float, origin=None):
+    def __init__(self, dx: float, origin=None, order: str = "groups"):
         if dx <= 0:
             raise ValueError(f"dx must be positive, got {dx}")
+        if order not in ("groups", "lattice"):
+            raise ValueError(f"Layout: order must be 'groups' or 'lattice', got {order!r}")
         self.dx = float(dx)
         self.origin = origin
+        self.order = order
+        self._perm: np.ndarray | None = None
         self._x: list[np.ndarray] = []
         self._kind: list[np.ndarray] = []
         self._normal: list[np.ndarray] = []
@@ -201,6 +212,7 @@ class Layout:
         if self._x and x.shape[1] != self._x[0].shape[1]:
             raise ValueError("Layout: 2D and 3D particles cannot be mixed")
         n = len(x)
+        self._perm = None
         self._x.append(x)
         self._kind.append(np.full(n, kind, dtype=np.int32))
         self._normal.append(np.zeros_like(x) if normal is None else normal)
@@ -221,10 +233,21 @@ class Layout:
         self._add(walls.x, WALL, walls.normal, walls.depth, body)
         return body
 
+    def _keys(self, x: np.ndarray) -> np.ndarray:
+        """The integer lattice index of each node, (n, dim), from 0 on every axis."""
+        o = 0.0 if self.origin is None else np.asarray(self.origin, dtype=np.float64)
+        keys = np.round((x - o) / self.dx - 0.5).astype(np.int64)
+        return keys - keys.min(axis=0)
+
     def _cat(self, parts) -> np.ndarray:
         if not parts:
             raise ValueError("Layout: no particles added")
-        return np.concatenate(parts)
+        out = np.concatenate(parts)
+        if self.order == "groups":
+            return out
+        if self._perm is None:  # lexsort's last key is its primary one
+            self._perm = np.lexsort(self._keys(np.concatenate(self._x)).T[::-1])
+        return out[self._perm]
 
     @property
     def x(self) -> np.ndarray:
@@ -256,9 +279,7 @@ class Layout:
 
     def check(self) -> None:
         """Refuse two particles on one lattice node (overlapping groups)."""
-        o = 0.0 if self.origin is None else np.asarray(self.origin, dtype=np.float64)
-        keys = np.round((self.x - o) / self.dx - 0.5).astype(np.int64)
-        keys -= keys.min(axis=0)
+        keys = self._keys(self.x)
         span = keys.max(axis=0) + 1
         if np.prod(span.astype(np.float64)) < 2.0 ** 62:  # one integer a node: a 1D sort
             flat = keys[:, 0]
