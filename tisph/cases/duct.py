@@ -85,8 +85,8 @@ import numpy as np
 
 from tisph.base.params import Param
 from tisph.cases.base import AccuracyLadder, Scene, as_domain
-from tisph.engine.fields.state import FLUID, WALL
-from tisph.services.geometry.arrays import lattice, particle_arrays
+from tisph.engine.fields.state import FLUID
+from tisph.services.geometry import Box, Layout, fill, lattice, walls_around
 
 
 def duct_modes(terms: int) -> tuple[np.ndarray, np.ndarray]:
@@ -201,11 +201,16 @@ class Duct(Scene):
         nl = self.wall_layer_count(dx, h)
         lx = self.duct_length()
         lo, hi = [0.0, -nl * dx, -nl * dx], [lx, L + nl * dx, L + nl * dx]
-        x = lattice(lo, hi, dx)  # the fluid and its square wall frame, corners included
-        inside = np.all((x[:, 1:] > 0.0) & (x[:, 1:] < L), axis=1)
-        kind = np.where(inside, FLUID, WALL)
+        duct = Box([0.0, 0.0, 0.0], [lx, L, L])
+        # one lattice for the fluid and its square wall frame (corners included), the frame
+        # spanning the periodic length; the particles in the lattice's order
+        grid = lattice(lo, hi, dx)
+        lay = Layout(dx, order="lattice")
+        lay.add_fluid(fill(duct, dx, grid=grid))
+        lay.add_walls(walls_around(duct, dx, nl, open=["-x", "+x"], corners="square",
+                                   grid=grid))
         eos = self.make_eos(self.reference_velocity)
-        parts = particle_arrays(x, kind, eos.rho0, dx)
+        parts = lay.particles(eos.rho0)
         g = [self.force(), 0.0, 0.0]
         wall = self.make_wall(dx, self.reference_velocity, g)
         effects = self.fluid_effects(self.nu(), wall, g)
