@@ -64,10 +64,10 @@ from tisph.cases.dam_break_3d_probes import (
 )
 from tisph.cases.hydrostatic import hydrostatic_start
 from tisph.cases.surge_front import front, front_metrics, history
-from tisph.engine.fields.state import FLUID, WALL
+from tisph.engine.fields.state import FLUID
 from tisph.engine.physics.kernel import make_kernel
 from tisph.engine.simulation import Callback, IterationInterval, TimeInterval
-from tisph.services.geometry.arrays import lattice, particle_arrays
+from tisph.services.geometry import Box, Layout, fill, lattice, walls_around, walls_inside
 
 PROBES = [f"P{k}" for k in range(1, 9)]
 GAUGES = [f"H{k}" for k in range(1, 5)]
@@ -221,26 +221,30 @@ class DamBreak3D(Scene):
         W, per = nl * dx, p["span_periodic"]
         L, Wd, Ht, H = c["nL"] * dx, c["nW"] * dx, c["nT"] * dx, c["nH"] * dx
         ylo, yhi = (0.0, Wd) if per else (-W, Wd + W)
-        x = lattice([-W, ylo, -W], [L + W, yhi, Ht], dx)
-        i, j, k = (np.floor(x[:, a] / dx).astype(np.int64) for a in range(3))
-        x[:, 0] += c["x0"]  # the gate on x = tank_length - column_length
-        wall = (i < 0) | (i >= c["nL"]) | (k < 0)
-        if not per:
-            wall |= (j < 0) | (j >= c["nW"])
-        if p["obstacle"]:
-            wall |= ((i >= c["bx0"]) & (i < c["bx1"]) & (j >= c["by0"]) & (j < c["by1"])
-                     & (k < c["nB"]))
-        fluid = ~wall & (i >= c["nL"] - c["nC"]) & (k < c["nH"])
-        keep = wall | fluid
-        x, fluid = x[keep], fluid[keep]
-        kind = np.where(fluid, FLUID, WALL)
+        x0 = c["x0"]  # the gate on x = tank_length - column_length
+        # one lattice for the water, the tank's whole frame up to its rim (corner blocks
+        # included; no side walls on a periodic span) and the solid box, the particles in
+        # the lattice's order
+        grid = lattice([-W, ylo, -W], [L + W, yhi, Ht], dx)
+        grid[:, 0] += x0
+        tank = Box([x0, 0.0, 0.0], [x0 + L, Wd, Ht])
+        column = Box([x0 + (c["nL"] - c["nC"]) * dx, 0.0, 0.0], [x0 + L, Wd, H])
+        box = (Box([x0 + c["bx0"] * dx, c["by0"] * dx, 0.0],
+                   [x0 + c["bx1"] * dx, c["by1"] * dx, c["nB"] * dx])
+               if p["obstacle"] else None)
+        lay = Layout(dx, origin=[x0, 0.0, 0.0], order="lattice")
+        lay.add_fluid(fill(column, dx, minus=[box] if box else [], grid=grid))
+        lay.add_walls(walls_around(tank, dx, nl, open=["+z", "-y", "+y"] if per else ["+z"],
+                                   corners="square", grid=grid))
+        if box:
+            lay.add_walls(walls_inside(box, dx, nl, grid=grid, solid=True))
         g = [0.0, 0.0, -p["g"]]
         eos = self.make_eos(self.reference_velocity, rho0=1000.0)
-        parts = particle_arrays(x, kind, eos.rho0, dx)
-        self.fluid_mass0 = hydrostatic_start(parts, fluid, eos, p["g"], H, dx)
+        parts = lay.particles(eos.rho0)
+        self.fluid_mass0 = hydrostatic_start(parts, parts["kind"] == FLUID, eos, p["g"], H,
+                                             dx)
         wall_eff = self.make_wall(dx, self.reference_velocity, g, gh=p["g"] * H)
         effects = self.fluid_effects(p["nu"], wall_eff, g)
-        x0 = c["x0"]
         dom = as_domain([x0 - W, ylo, -W], [x0 + L + W, yhi, Ht], [False, per, False])
         return self.spec(dx, h, dom, parts, eos, effects, wall=wall_eff)
 
