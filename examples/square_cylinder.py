@@ -41,7 +41,10 @@ cylinder's front face at 10 across (t ≈ 7); at h = 1.6 dx they were not.
 Metrics over the window from ``averaging_start`` (default: the second half of the run, after
 the shedding has set in): ``cd_mean``, ``cl_rms``, ``cl_amplitude`` and ``strouhal`` (the peak
 of the lift's spectrum, :func:`shedding_frequency`), and their relative errors against
-``REFERENCE``; ``python -m tisph analyze RUN`` recomputes them from ``RUN/forces.csv``. The
+``REFERENCE``; per shedding cycle, the drag's mean and the frequency, whose stationarity over
+the window (``cd_mean_stationary``, ``strouhal_stationary``) says whether the shedding has
+settled, and the mean drag's interval from them (:func:`cycle_statistics`);
+``python -m tisph analyze RUN`` recomputes them from ``RUN/forces.csv``. The
 expected agreement at the default 10 particles across D is 15 % for St and C_D: the particle
 spacing is D/10 (Breuer et al.'s finest grids resolve D by tens of cells more), and the
 shortened channel shifts St by a few per cent."""
@@ -104,6 +107,44 @@ def shedding_frequency(t: np.ndarray, c: np.ndarray, lowest: float = 0.05) -> fl
     return freq if freq * (t[-1] - t[0]) >= 3.0 else None
 
 
+def shedding_cycles(t: np.ndarray, c: np.ndarray, smoothing: float = 1.0) -> np.ndarray:
+    """The times where the lift c, smoothed by a centred moving average over ``smoothing``
+    time units, crosses its mean upwards (linear interpolation between samples): the start
+    of each shedding cycle. The average removes the particle noise and acoustic waves of
+    periods under one time unit and keeps the shedding (period about seven: a centred
+    average of width w scales a period-P wave by sinc(w/P) = 0.97 and shifts no phase)."""
+    dt = float(np.median(np.diff(t)))
+    k = max(1, int(round(smoothing / dt)) | 1)  # odd, so that the average is centred
+    if len(c) < k + 2:
+        return np.empty(0)
+    s = np.convolve(c - c.mean(), np.ones(k) / k, mode="valid")
+    ts = t[k // 2: len(t) - k // 2]
+    up = np.nonzero((s[:-1] < 0.0) & (s[1:] >= 0.0))[0]
+    return ts[up] - s[up] * (ts[up + 1] - ts[up]) / (s[up + 1] - s[up])
+
+
+def cycle_statistics(t: np.ndarray, cd: np.ndarray, cl: np.ndarray) -> dict:
+    """Per shedding cycle of the window (:func:`shedding_cycles`): the frequency 1/T_k and the
+    mean drag over the cycle (a whole cycle, so the drag's own oscillation at twice the
+    shedding frequency averages out). Their stationarity (a trend, and first half against
+    second half, with their serial correlation: ``services/analysis/stats.py``) says whether
+    the mean drag and the Strouhal number are results of a developed shedding, and the
+    drag's interval is that of the per-cycle means. Fewer than 4 cycles: not judged."""
+    from tisph.services.analysis.stats import correlated_mean_interval, stationarity
+
+    starts = shedding_cycles(t, cl)
+    freq = 1.0 / np.diff(starts) if len(starts) > 1 else np.empty(0)
+    cd_cycles = [float(cd[(t >= a) & (t < b)].mean()) for a, b in zip(starts[:-1], starts[1:])]
+    out = {"cycles": len(freq), "cycle_frequencies": freq.tolist(),
+           "cycle_cd_means": cd_cycles,
+           "strouhal_stationary": stationarity(freq)["stationary"],
+           "cd_mean_stationary": stationarity(cd_cycles)["stationary"],
+           "cd_mean_interval": None}
+    if len(cd_cycles) >= 2:
+        out["cd_mean_interval"] = float(correlated_mean_interval(cd_cycles)["half_width"])
+    return out
+
+
 class SquareCylinder(tisph.Scene):
     name = "square-cylinder"
     summary = "2D channel flow past a square cylinder, Re 100, blockage 1/8 (Breuer et al. 2000)"
@@ -134,6 +175,11 @@ class SquareCylinder(tisph.Scene):
         "strouhal_error": "relative error of St against Breuer et al. 2000",
         "cd_error": "relative error of the mean C_D against Breuer et al. 2000",
         "averaging_window": "[first, last] force sample of the window (sim time)",
+        "cd_mean_stationary": "whether the per-cycle mean drag is stationary over the window "
+                              "(null: fewer than 4 shedding cycles)",
+        "cd_mean_interval": "95 % half-width of the mean drag from its per-cycle means",
+        "strouhal_stationary": "whether the per-cycle shedding frequency is stationary",
+        "cycles": "whole shedding cycles in the window",
     }
     t_end_default = 100.0
     cylinder_body_id = 1  # the channel walls are body 0
@@ -226,6 +272,9 @@ class SquareCylinder(tisph.Scene):
                "cl_amplitude": float(0.5 * (cl.max() - cl.min())),
                "strouhal": None if f is None else float(f),  # D = U_max = 1
                "averaging_window": [float(t[0]), float(t[-1])]}
+        cyc = cycle_statistics(t, cd, cl)
+        out.update({k: cyc[k] for k in ("cycles", "cd_mean_stationary", "cd_mean_interval",
+                                        "strouhal_stationary")})
         out["cd_error"] = (out["cd_mean"] - REFERENCE["cd_mean"]) / REFERENCE["cd_mean"]
         out["strouhal_error"] = (None if f is None else
                                  (out["strouhal"] - REFERENCE["strouhal"]) / REFERENCE["strouhal"])
