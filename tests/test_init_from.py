@@ -112,7 +112,7 @@ def test_the_default_step_starts_from_its_shipped_state_only_for_its_own_set_up(
     only in how it is analysed (batch_span). A run of another closure, or one that ends
     before the state's time plus its relaxation (204 < 200 + 5), starts from rest; so does
     ``initial_state=rest``. ``initial_state=developed`` with another closure is refused,
-    naming the parameter that differs."""
+    naming the parameter that differs, and with an end before 205 it says which end would do."""
     from tisph.base.errors import UserError
     from tisph.cases.bfs.developed import DEVELOPED_RUN, developed_metadata, developed_source
 
@@ -125,6 +125,8 @@ def test_the_default_step_starts_from_its_shipped_state_only_for_its_own_set_up(
     assert developed_source("bfs", _step_params(resolution=40), 300.0) is None
     assert developed_source("bfs", _step_params(initial_state="rest"), 300.0) is None
     assert developed_source("bfs-laminar", _step_params(), 300.0) is None
+    with pytest.raises(UserError, match="give a --t-end past 205"):
+        developed_source("bfs", _step_params(initial_state="developed"), 204.0)
     with pytest.raises(UserError, match="closure=mixing_length, not sps"):
         developed_source("bfs", _step_params(closure="mixing_length",
                                              initial_state="developed"), 300.0)

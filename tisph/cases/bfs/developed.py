@@ -77,9 +77,13 @@ def developed_source(scene_name: str, params: dict, t_end: float) -> str | None:
     meta = developed_metadata()
     diff = first_difference(scene_name, params, meta)
     t_state = float(meta["state_time"])
-    if diff is None and not t_end > t_state + float(params["relaxation_time"]):
-        diff = (f"--t-end {t_end:g} is not past the state's t = {t_state:g} plus "
-                f"relaxation_time {params['relaxation_time']:g}")
+    earliest = t_state + float(params["relaxation_time"])
+    if diff is None and not t_end > earliest:
+        if choice == "developed":
+            raise UserError(f"--set initial_state=developed: the shipped state is at t = "
+                            f"{t_state:g}; give a --t-end past {earliest:g} (its time plus "
+                            "relaxation_time), or use initial_state=rest", param="t_end")
+        return None
     if diff is None:
         return str(DEVELOPED_RUN)
     if choice == "developed":
