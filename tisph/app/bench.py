@@ -148,6 +148,7 @@ def run_study(study: dict, a, script: str, about: str = "",
 def write_study(out: Path, rows: list[dict], stamp: str, markdown: str, **extra) -> None:
     """A study's rows as ``OUT.json`` ({date, the ``extra`` fields, rows}) and its table as
     ``OUT.md``."""
+    out.parent.mkdir(parents=True, exist_ok=True)  # a new --out folder, after hours of runs
     out.with_suffix(".json").write_text(json.dumps({"date": stamp, **extra, "rows": rows},
                                                    indent=1))
     out.with_suffix(".md").write_text(markdown)
