@@ -307,7 +307,7 @@ def markdown(rows: list[dict], stamp: str, command: str, note: str | None = None
 
 
 def main(argv=None) -> int:
-    from tisph.app.bench import add_study_options, read_study, run_study, write_study
+    from tisph.app.bench import add_study_options, rewrite_study_report, run_study, write_study
 
     argv = sys.argv[1:] if argv is None else list(argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -322,12 +322,7 @@ def main(argv=None) -> int:
     add_study_options(ap, threads=2, workers=1, report_only=True)
     a = ap.parse_args(argv)
     if a.report_only:
-        data = read_study(a.out)
-        text = markdown(data["rows"], data["date"],
-                        data.get("command") or "python benchmarks/bfs_table1.py",
-                        data.get("note"))
-        a.out.with_suffix(".md").write_text(text)
-        print(f"wrote {a.out.with_suffix('.md')}")
+        rewrite_study_report(a.out, markdown, "python benchmarks/bfs_table1.py")
         return 0
     presets = sorted(a.particles, key=PRESETS.index)
     sweep_rows = run_study(spec(a.closures, presets, a.t_end, a.extend, arch=a.arch), a,

@@ -141,7 +141,7 @@ def markdown(rows: list[dict], stamp: str, command: str, note: str | None = None
 
 
 def main(argv=None) -> int:
-    from tisph.app.bench import add_study_options, read_study, run_study, write_study
+    from tisph.app.bench import add_study_options, rewrite_study_report, run_study, write_study
 
     argv = sys.argv[1:] if argv is None else list(argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -152,12 +152,7 @@ def main(argv=None) -> int:
     add_study_options(ap, threads=1, workers=2, report_only=True)
     a = ap.parse_args(argv)
     if a.report_only:
-        data = read_study(a.out)
-        text = markdown(data["rows"], data["date"],
-                        data.get("command") or "python benchmarks/square_cylinder.py",
-                        data.get("note"))
-        a.out.with_suffix(".md").write_text(text)
-        print(f"wrote {a.out.with_suffix('.md')}")
+        rewrite_study_report(a.out, markdown, "python benchmarks/square_cylinder.py")
         return 0
     sweep_rows = run_study(spec(a.resolutions, a.t_end), a, "benchmarks/square_cylinder.py",
                            scene_dir=SPECS)

@@ -170,6 +170,17 @@ def read_study(out: Path) -> dict:
     return data
 
 
+def rewrite_study_report(out: Path, markdown, command: str) -> None:
+    """``--report-only``: ``OUT.md`` again from the rows of ``OUT.json`` (:func:`read_study`),
+    by ``markdown(rows, date, command, note)``; ``command`` stands for a JSON that names
+    none."""
+    data = read_study(out)
+    text = markdown(data["rows"], data["date"], data.get("command") or command,
+                    data.get("note"))
+    Path(out).with_suffix(".md").write_text(text)
+    print(f"wrote {Path(out).with_suffix('.md')}")
+
+
 def spec_header(quick: bool) -> str:
     flag = " --quick" if quick else ""
     return (f"Generated from the scenes' accuracy ladders (Scene.accuracy_ladder) by\n"
