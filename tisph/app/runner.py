@@ -232,7 +232,6 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
     write failed)."""
     started = time.perf_counter() if started is None else started
     start_backend(opts.arch, opts.precision, opts.threads, quiet=not opts.progress)
-    estimate = scene.estimate(t_end) if checkpoint is None else None
     model = build_model(scene)
     start = None
     source = opts.init_from
@@ -246,8 +245,9 @@ def run_sequence(scene, t_end: float, opts: RunOptions, run_dir: Path | None = N
             raise UserError(f"--init-from {source}: its state is at t = "
                             f"{start['source_time']:g}, past --t-end {t_end:g}; give a later "
                             "--t-end", param="t_end")
-        if estimate is not None:  # the run steps from the state's time on
-            estimate = scene.estimate(t_end - start["source_time"])
+    # the run steps from its start state's time on
+    estimate = None if checkpoint is not None else \
+        scene.estimate(t_end - (start["source_time"] if start is not None else 0.0))
     if checkpoint is not None:
         ck = checkpoint[0]
         if model.state.n != len(ck["state"]["x"]):
@@ -301,7 +301,8 @@ def _advance(scene, model, t_end, opts, run_dir, guard, checkpoint, estimate,
         if start is not None:
             print(f"tisph {scene.name}: starting from the state at t = "
                   f"{start['source_time']:g} of {start['source']} ({start['set']} fluid "
-                  "particles interpolated from it)", file=sys.stderr)
+                  "particles " + ("taken as they are" if start["mode"] == "particles"
+                                  else "interpolated from it") + ")", file=sys.stderr)
     s = execute(scene, sim, opts, session, run_dir,
                 guard.stop if guard is not None else None, movie_missing, watch)
     return RunResult(s, run_dir, scene, sim)
