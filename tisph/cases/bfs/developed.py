@@ -21,7 +21,7 @@ only after ``relaxation_time`` past it.
   it; the scene's own initial state otherwise. Which one a run started from is printed and
   recorded (``init_from`` in ``summary.json``).
 * ``developed``: the developed state, refused in one line when the set-up differs;
-* ``rest``: the scene's own initial state, as before the state was shipped.
+* ``rest``: the scene's own initial state, a run from rest.
 """
 
 from __future__ import annotations
