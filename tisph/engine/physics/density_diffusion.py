@@ -40,8 +40,7 @@ class DensityDiffusion(Effect):
         d = (self.coef * (self.dens[i] - self.dens[j]) * xij.dot(gw) * s.mass(j)
              / ((r * r + self.eta2) * s.rho[j]))
         if ti.static(not self.include_walls):
-            if s.kind[j] == WALL:
-                d = 0.0
+            d = ti.select(s.kind[j] == WALL, 0.0, d)
         return d
 
     def describe(self):

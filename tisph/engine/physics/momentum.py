@@ -36,8 +36,7 @@ class PressureGradient(Effect):
         s = self.state
         a = -s.mass(j) * (s.p[i] / (s.rho[i] * s.rho[i]) + s.p[j] / (s.rho[j] * s.rho[j])) * gw
         if ti.static(not self.include_walls):
-            if s.kind[j] == WALL:
-                a = ti.Vector.zero(float, s.dim)
+            a = ti.select(s.kind[j] == WALL, 0.0, 1.0) * a
         return a
 
 
@@ -158,9 +157,8 @@ class ClearyViscosity(Effect):
             num = 4.0 * mu_a * mu_b
             den = (mu_a + mu_b + 1e-30) * (s.rho[i] * s.rho[j])
         a = (s.mass(j) * self.xi * num * vij.dot(xij) / (den * (r * r + self.eta2))) * gw
-        if ti.static(self.skip_walls):
-            if is_wall:
-                a = ti.Vector.zero(float, s.dim)
+        if ti.static(self.skip_walls):  # selected, not branched: see walls.py
+            a = ti.select(is_wall, 0.0, 1.0) * a
         return a
 
     def dt_limits(self):
@@ -210,9 +208,8 @@ class MorrisViscosity(ClearyViscosity):
         is_wall = s.kind[j] == WALL
         a = (self.scale * s.mass(j) * (mu_a + mu_b) / (s.rho[i] * s.rho[j]) * xij.dot(gw)
              / (r * r + self.eta2)) * (self.vel[i] - self.neighbour_velocity(j))
-        if ti.static(self.skip_walls):
-            if is_wall:
-                a = ti.Vector.zero(float, s.dim)
+        if ti.static(self.skip_walls):  # selected, not branched: see walls.py
+            a = ti.select(is_wall, 0.0, 1.0) * a
         return a
 
     def describe(self):

@@ -87,26 +87,32 @@ class ParticleShifting(Effect):
                 gv = ti.Matrix.zero(float, s.dim, s.dim)
                 grho = ti.Vector.zero(float, s.dim)
                 gwall = ti.Vector.zero(float, s.dim)
-                at_inlet = False
-                for n in range(self.nbrs.nbr_count[i]):
+                at_inlet = 0
+                xi = s.x[i]
+                cnt = self.nbrs.nbr_count[i]
+                # branch-free over the padded row, so that the loop vectorises (a load in a
+                # branch stops it; ``walls.py``): a spare neighbour or a padding slot (beyond
+                # the support) adds zero
+                for n in range(self.nbrs.padded(cnt)):
                     j = self.nbrs.nbr[i, n]
-                    if s.kind[j] == INLET:
-                        at_inlet = True
-                    if s.kind[j] != SPARE:
-                        xij = self.nbrs.delta(s.x[i], s.x[j])
-                        r = xij.norm()
-                        ratio = self.kernel.w(r) / self.w_dx
-                        gw = self.kernel.grad(xij, r) * s.mass(j) / s.rho[j]
-                        g += (1.0 + 0.2 * ratio ** 4) * gw
-                        if ti.static(self.along_walls):
-                            if s.kind[j] == WALL:
-                                gwall += gw
-                        if ti.static(self.correct):
-                            vj = self.wall.neighbour_velocity(j, s.v)
-                            gv += (vj - s.v[i]).outer_product(gw)
-                            grho += (s.rho[j] - s.rho[i]) * gw
+                    kj = s.kind[j]
+                    at_inlet = ti.max(at_inlet, ti.select(kj == INLET, 1, 0))
+                    xij = self.nbrs.delta(xi, s.x[j])
+                    if ti.static(self.nbrs.pad > 1):
+                        xij = ti.select(n < cnt, xij, self.nbrs.beyond())
+                    r = xij.norm()
+                    ratio = self.kernel.w(r) / self.w_dx
+                    live = ti.select(kj != SPARE, 1.0, 0.0)
+                    gw = (live * s.mass(j) / s.rho[j]) * self.kernel.grad(xij, r)
+                    g += (1.0 + 0.2 * ratio ** 4) * gw
+                    if ti.static(self.along_walls):
+                        gwall += ti.select(kj == WALL, 1.0, 0.0) * gw
+                    if ti.static(self.correct):
+                        vj = self.wall.neighbour_velocity(j, s.v)
+                        gv += (vj - s.v[i]).outer_product(gw)
+                        grho += (s.rho[j] - s.rho[i]) * gw
                 d = -self.scale * dt * g
-                if at_inlet:
+                if at_inlet > 0:
                     d = ti.Vector.zero(float, s.dim)
                 # next to a wall, along it only: the walls' share of the kernel-gradient sum
                 # points at them (the wall normal)

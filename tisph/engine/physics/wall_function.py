@@ -179,17 +179,18 @@ class WallFunction(Effect):
 
     @ti.func
     def acceleration(self, i, j, xij, r, gw):
+        """Branch-free: every pair loads the wall fields (allocated for all particles) and
+        the term is selected, so the neighbour loop stays vectorised; only a fluid–wall pair
+        with a tangential slip (|u_t| > 1e-12) gets a non-zero term."""
         s = self.state
-        a = ti.Vector.zero(float, s.dim)
-        if s.kind[j] == WALL and s.kind[i] == FLUID:
-            n = self.normal[j]
-            rel = s.v[i] - s.v[j]
-            ut = rel - rel.dot(n) * n
-            mag = ut.norm()
-            if mag > 1e-12:
-                a = -(self.tau[j] / s.rho[i]) * (self.kernel.w(r) * s.mass(j) / s.rho[j]
-                                                 / self.ell) * ut / mag
-        return a
+        n = self.normal[j]
+        rel = s.v[i] - s.v[j]
+        ut = rel - rel.dot(n) * n
+        mag = ut.norm()
+        on = (s.kind[j] == WALL) & (s.kind[i] == FLUID) & (mag > 1e-12)
+        coef = -(self.tau[j] / s.rho[i]) * (self.kernel.w(r) * s.mass(j) / s.rho[j]
+                                            / self.ell)
+        return ti.select(on, coef, 0.0) * ut / ti.select(on, mag, 1.0)
 
     def _doc(self) -> str:
         return (f"tau_w from the log law at each wall particle ({self.mode}, "

@@ -95,11 +95,12 @@ class GeneralisedWall(WallTreatment):
     @ti.func
     def neighbour_velocity(self, j, v):
         """The velocity neighbour j lends to a viscous or gradient sum over the velocity field
-        ``v``: its own, or for a wall particle the no-slip ghost velocity (Adami eq. 22)."""
-        vj = v[j]
-        if self.state.kind[j] == WALL:
-            vj = self.v_ghost[j]
-        return vj
+        ``v``: its own, or for a wall particle the no-slip ghost velocity (Adami eq. 22).
+
+        Both are loaded and one is selected: a load inside a branch keeps the compiler from
+        vectorising the neighbour loop, and that doubled the cost of the density pass that
+        sums the Smagorinsky velocity gradient (``docs/design.md``, branch-free pair terms)."""
+        return ti.select(self.state.kind[j] == WALL, self.v_ghost[j], v[j])
 
     @ti.func
     def _extrapolate_body(self, dt):
