@@ -14,16 +14,16 @@ it is largest:
   the viscous limit falls like dx² and stays above the acoustic one to 360k.
 """
 
-import math
 
 from tisph.engine.physics.kernel import make_kernel
 from tisph.engine.physics.momentum import cleary_stiffness, lattice_viscosity_factor, viscous_dt
 from tisph.engine.physics.turbulence import ESCUDIER_LAMBDA
 
-# particle-steps per second of whole BFS runs on a 2-core CPU (f32), by particle count:
-# the default from a fresh clone (13,153: 1.80 M), the 40k preset (43,349: 2.60 M) and the 160k
-# preset (2.6 M); the run-time estimate interpolates in log N between them
-MEASURED_THROUGHPUT = ((13153, 1.8e6), (43349, 2.6e6))
+# particle-steps per second of a whole default BFS run on a 2-core CPU (f32): 13,153
+# particles, steady 3.51 M (``python -m tisph bfs --arch cpu --no-render``, 390 s on a 2-core
+# AMD EPYC). The banner holds it at every N; ``python -m tisph estimate bfs`` times the
+# machine it runs on instead.
+MEASURED_THROUGHPUT = (13153, 3.51e6)
 
 
 def acoustic_dt(params: dict, dx: float, u: float) -> float:
@@ -59,12 +59,11 @@ def step_time_step(params: dict, dx: float, u: float, nu: float,
 
 
 def run_estimate(particles: int, dt: float, limit: str, t_end: float) -> str:
-    """Steps and wall minutes to ``t_end`` at the throughput measured for ``particles``
-    (interpolated in log N between :data:`MEASURED_THROUGHPUT`'s points, held beyond)."""
+    """Steps and wall minutes to ``t_end`` at the default run's measured throughput
+    (:data:`MEASURED_THROUGHPUT`, held at every ``particles``)."""
     steps = t_end / dt
-    (n0, r0), (n1, r1) = MEASURED_THROUGHPUT
-    w = min(max(math.log(particles / n0) / math.log(n1 / n0), 0.0), 1.0)
-    rate = r0 + w * (r1 - r0)
+    rate = MEASURED_THROUGHPUT[1]
     sec = particles * steps / rate
     return (f"about {steps:,.0f} steps ({limit}-limited dt ~ {dt:.3g}); estimated "
-            f"{sec / 60:.1f} min on a 2-core CPU (at {rate / 1e6:.1f} M particle-steps/s)")
+            f"{sec / 60:.1f} min on a 2-core CPU (at {rate / 1e6:.1f} M particle-steps/s; "
+            "`python -m tisph estimate bfs` times this machine)")
