@@ -295,6 +295,50 @@ def test_wall_function_force_integrates_to_shear_stress():
     assert wall_kernel_moment(m.kernel, dx, nl) > 0
 
 
+def test_wall_function_term_is_zero_and_finite_without_slip():
+    """Fluid at rest on a wall that moves along itself at 0.5: every fluid particle slips by
+    u_t = (−0.5, 0) on the wall, so each feels the term, and τ_w from eq. 8–9 at u = 0.5 is
+    positive. Fluid moving with the wall has u_t = 0: t̂ = u_t/|u_t| is undefined, the
+    term is selected out (not divided by zero) and the acceleration is exactly 0, not NaN.
+    The first case pushes the fluid along the wall's motion (+x): the force per unit wall
+    length is τ_w (checked to 2 % as above)."""
+    n = 20
+    dx = 1.0 / n
+    nl = 3
+    fluid = lattice([0, 0], [1, 1], dx)
+    wall = lattice([0, -nl * dx], [1, 0], dx)
+    x = np.concatenate([fluid, wall])
+    N = len(x)
+    kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
+    normal = np.zeros((N, 2))
+    normal[len(fluid):, 1] = 1.0
+    depth = np.zeros(N)
+    depth[len(fluid):] = -x[len(fluid):, 1]
+    nu = 1e-4
+    forces = []
+    for fluid_u in (0.0, 0.5):
+        v = np.zeros((N, 2))
+        v[len(fluid):, 0] = 0.5  # the wall slides along itself
+        v[: len(fluid), 0] = fluid_u
+        parts = {"x": x, "v": v, "rho": np.ones(N), "m": np.full(N, dx * dx),
+                 "p": np.zeros(N), "kind": kind.astype(np.int32), "wall_normal": normal,
+                 "wall_depth": depth}
+        spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx,
+                         domain=Domain([0, -nl * dx], [1, 1], [True, False]),
+                         particles=parts, eos=TaitEOS(1.0, 10.0),
+                         effects=[WallFunction(nu, 1.0, nl, iterations=50)])
+        m = Model(spec)
+        m.prime()
+        acc = m.state.acc.to_numpy()[m.state.kind.to_numpy() == FLUID]
+        assert np.all(np.isfinite(acc))
+        forces.append(acc)
+    at_rest, moving = forces
+    assert np.any(at_rest[:, 0] != 0.0)
+    tau_w = friction_velocity(0.5, 0.5 * dx, nu) ** 2
+    assert abs(np.sum(dx * dx * at_rest[:, 0]) - tau_w) < 0.02 * tau_w
+    assert np.all(moving == 0.0)
+
+
 def test_density_diffusion_is_a_laplacian():
     """δ-SPH term for ρ = 1 + ε x² (interior of a lattice): 2 δ h c0 · ε · 2 λ_M-like factor.
     Compared with the same sum evaluated by hand in numpy (brute force), to 0.5 %, and zero
