@@ -97,7 +97,9 @@ def test_the_error_law_the_target_and_the_recorded_rate_from_sweep_rows(tmp_path
     is 0.0625. For a target of 0.01, dx = 0.02: resolution 50, whose channel is 30 spacings
     long (its 0.6 length, above the 12 list cells' 0.28): 30 × 50 fluid and 2 × 3 × 30 wall,
     1,680 particles, finer than the rows' finest (extrapolated). The rows' steady rate is
-    this machine's, so the wall time is start-up + 196 × 39 / 1e5 s."""
+    this machine's, so the wall time is start-up + 196 × 39 / 1e5 s; where this machine's
+    own calibration lies more than 1.5× from that rate (beyond the ±30 % a cloud machine
+    drifts), the estimate keeps the rows' rate and says how far off it is."""
     from tisph.base import backend
 
     rows = [{"scene": "poiseuille", "variant": "dt=0.0013", "t_end": 0.05, "status": "done",
@@ -118,6 +120,8 @@ def test_the_error_law_the_target_and_the_recorded_rate_from_sweep_rows(tmp_path
     assert best["resolution"] == 50 and best["particles"] == 1680
     assert best["predicted_error"] == pytest.approx(0.01, rel=1e-12) and best["extrapolated"]
     assert e["rate"] == 1.0e5 and e["rate_source"].startswith("recorded")
+    far = not 1 / 1.5 <= e["calibration_rate"] / 1.0e5 <= 1.5
+    assert ("calibration reads" in e["rate_source"]) == far, e["rate_source"]
     assert e["seconds"] == pytest.approx(e["startup_seconds"] + 196 * 39 / 1.0e5, rel=1e-12)
 
 

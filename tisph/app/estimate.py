@@ -44,6 +44,12 @@ DEFAULT_ROWS = ("sweeps/*/sweep.json", "benchmarks/results/accuracy*/accuracy.js
 #: channel runs at 9e3 particle-steps/s, their calibration at 1.6e5)
 MIN_RECORDED_STEPS = 200
 
+#: how far the recorded rate may lie from this machine's calibration before the estimate
+#: says so: a 2-core cloud machine's own speed drifts by up to ±30 % over minutes (measured:
+#: the default BFS's calibrations read 4.6–5.3 M particle-steps/s, its run 3.51 M), so a
+#: larger factor points at rows of older code or of another machine with the same CPU name
+RECORDED_AGREEMENT = 1.5
+
 
 def fixed_dt_steps(t_end: float, dt: float) -> int:
     """The steps the run loop (``Simulation.run``) takes to ``t_end`` at a fixed ``dt``: it
@@ -256,6 +262,10 @@ def estimate(scene_name: str, *, resolution: float | None = None,
     rate, source = (rec[0], f"recorded steady rate of this CPU ({rec[1]} rows)") if rec else \
         (cal["rate"], f"calibration ({cal['calibration_steps']} steady steps in "
                       f"{cal['calibration_seconds']:.1f} s)")
+    if rec and not 1 / RECORDED_AGREEMENT <= cal["rate"] / rec[0] <= RECORDED_AGREEMENT:
+        source += (f"; this machine's calibration reads {cal['rate'] / 1e6:.3g} M, "
+                   f"{cal['rate'] / rec[0]:.2g}x it: the rows may be of older code or of "
+                   "another machine of this name")
     seconds = cal["startup_seconds"] + n * steps / rate
     models = [m for (s, te, _), m in fit_all(all_rows).items()
               if s == scene.name and abs(te - t_final) <= 1e-9 * max(1.0, t_final)]
