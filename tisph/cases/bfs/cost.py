@@ -58,12 +58,14 @@ def step_time_step(params: dict, dx: float, u: float, nu: float,
     return (dt_cfl, "cfl") if dt_cfl <= dt_visc else (dt_visc, "viscous")
 
 
-def run_estimate(particles: int, dt: float, limit: str, t_end: float) -> str:
+def run_estimate(particles: int, dt: float, limit: str, t_end: float, scene: str) -> str:
     """Steps and wall minutes to ``t_end`` at the default run's measured throughput
-    (:data:`MEASURED_THROUGHPUT`, held at every ``particles``)."""
+    (:data:`MEASURED_THROUGHPUT`, held at every ``particles``); ``scene`` names the scene in
+    the command that times this machine instead."""
     steps = t_end / dt
     rate = MEASURED_THROUGHPUT[1]
     sec = particles * steps / rate
     return (f"about {steps:,.0f} steps ({limit}-limited dt ~ {dt:.3g}); estimated "
-            f"{sec / 60:.1f} min on a 2-core CPU (at {rate / 1e6:.1f} M particle-steps/s; "
-            "`python -m tisph estimate bfs` times this machine)")
+            f"{sec / 60:.1f} min on a 2-core CPU (at the default bfs run's "
+            f"{rate / 1e6:.1f} M particle-steps/s; `python -m tisph estimate {scene}` times "
+            "this machine)")

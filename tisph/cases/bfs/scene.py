@@ -342,7 +342,8 @@ class BackwardFacingStep(Scene):
                               self.filter_delta(self.params["h_ratio"] * dx))
 
     def estimate(self, t_end: float) -> str:
-        return run_estimate(len(self.geometry()[0]), *self.estimated_dt(), t_end)
+        return run_estimate(len(self.geometry()[0]), *self.estimated_dt(), t_end,
+                            self.name)
 
     # ------------------------------------------------------------ outputs
     def mean_grid(self, g: dict):
