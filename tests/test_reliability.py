@@ -86,6 +86,36 @@ def test_particle_in_wall_trips_the_watch(wall):
     assert "wall_layers" in str(err.value)
 
 
+@pytest.mark.parametrize("tension", [True, False])
+def test_a_wall_crossing_under_tension_names_the_tension(tension):
+    """The same particle 0.6 dx inside the lower wall, with every particle's pressure set to
+    −0.003 ρ0 c_s² or +0.003: under tension the generalised wall's extrapolated pressure
+    attracts, so the diagnosis says "under tension", with the mean pressure it saw (−0.003 to
+    2 digits) and the two mends that remove tension, before the wall layers; in compression
+    it says none of that."""
+    sc = Poiseuille({"resolution": 10, "wall": "generalised"})
+    m = Model(sc.build())
+    sim = Simulation(m, 1.0)
+    m.prime()
+    x = m.state.x.to_numpy()
+    k = m.state.kind.to_numpy()
+    i = int(np.nonzero(k == FLUID)[0][5])
+    x[i, 1] = -0.06
+    m.state.x.from_numpy(x.astype(np.float32))
+    scale = m.eos.rho0 * m.eos.c0 ** 2
+    m.state.p.from_numpy(np.full(m.state.n, (-0.003 if tension else 0.003) * scale,
+                                 dtype=np.float32))
+    sim.dt = m.dt
+    with pytest.raises(InstabilityError, match="through a wall") as err:
+        InstabilityWatch(m, sc)(sim)
+    msg = str(err.value)
+    assert ("under tension (mean p -0.003 " in msg) == tension, msg
+    assert ("raise --set background_pressure (now 0)" in msg) == tension
+    assert ("--set clip_tension=on" in msg) == tension
+    if tension:
+        assert msg.index("background_pressure") < msg.index("wall_layers")
+
+
 def test_density_band_trip():
     sc = Poiseuille({"resolution": 10, "density_band": 0.01})
     m = Model(sc.build())

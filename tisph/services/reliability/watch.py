@@ -192,6 +192,11 @@ class InstabilityWatch:
         mends = remedies(check, self.scene.params, self.scene.all_parameters())
         if check == "inside_solid":
             mends = wall_crossing_remedy(self.model) + mends
+            pull = wall_tension(self.model, diag)
+            if pull is not None:
+                what += (f" under tension (mean p {pull:.2g} rho0 c_s^2 around it: the wall "
+                         "takes the fluid's negative pressure and pulls it in)")
+                mends = tension_remedy(self.scene.params, self.scene.all_parameters()) + mends
         knob = ", or ".join(mends) if mends else "no setting of this run is left to change"
         where = ""
         if "particle" in diag:
@@ -250,6 +255,37 @@ def wall_crossing_remedy(model) -> list[str]:
     if shifting is not None and not shifting.along_walls:
         extra.append("shift along the walls only (--set shifting_walls=along)")
     return extra
+
+
+def wall_tension(model, diag: dict) -> float | None:
+    """The mean pressure (in units of rho0 c_s²) of a particle that went through a wall and
+    of its fluid neighbours, where it is negative and the wall is the generalised one; else
+    None. That wall gives its particles the pressure extrapolated from the fluid (Adami et al.
+    2012), so fluid under tension finds a negative pressure in the wall too, and the pressure
+    term between them attracts: the fluid is pulled through the wall, whatever its layers or
+    time step (measured: the laminar step at Re_D = 400 with ``background_pressure=0`` lost a
+    particle through the upper wall within 1.2 time units, its neighbours at a mean
+    p = −0.014 ρ0 U², −1.4e-4 ρ0 c_s²)."""
+    if model.wall.name != "generalised_wall" or "particle" not in diag:
+        return None
+    ps = [diag["particle"]["p"]] + [nb["p"] for nb in diag.get("neighbours", [])
+                                     if nb["kind"] == FLUID]
+    scale = model.eos.rho0 * model.eos.c0 ** 2
+    mean = sum(ps) / len(ps) / scale
+    return mean if mean < 0 else None
+
+
+def tension_remedy(params: dict, specs: dict) -> list[str]:
+    """The mends for fluid under tension at a wall: a larger background pressure (below its
+    limit) and the pressure floored at it (``clip_tension``) where it is off."""
+    out = []
+    bp = params.get("background_pressure")
+    spec = specs.get("background_pressure")
+    if bp is not None and (spec is None or bp != spec.max):
+        out.append(f"raise --set background_pressure (now {bp:g})")
+    if params.get("clip_tension") is False:
+        out.append("--set clip_tension=on")
+    return out
 
 
 def _finite(obj):
