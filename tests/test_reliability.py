@@ -413,6 +413,29 @@ def test_a_second_signal_exits_at_once(tmp_path):
 
 
 # ------------------------------------------------------------------ two checkpoints
+def test_the_newest_file_is_never_missing_while_it_is_replaced(tmp_path, monkeypatch):
+    """``atomic_path(path, previous=...)``, the checkpoint's rotation: at every rename it
+    makes, ``path`` exists (a reader in between finds the newest file, not a gap), and
+    afterwards ``path`` holds the new content and ``previous`` the old, byte for byte."""
+    from tisph.services.io import atomic
+
+    path, previous = tmp_path / "checkpoint.h5", tmp_path / "checkpoint.prev.h5"
+    path.write_bytes(b"old")
+    seen = []
+    real = os.replace
+
+    def replace(src, dst):
+        seen.append(path.exists())
+        real(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", replace)
+    with atomic.atomic_path(path, previous=previous) as tmp:
+        Path(tmp).write_bytes(b"new")
+    assert seen and all(seen), seen
+    assert path.read_bytes() == b"new" and previous.read_bytes() == b"old"
+    assert sorted(f.name for f in tmp_path.iterdir()) == sorted([previous.name, path.name])
+
+
 def test_corrupt_newer_checkpoint_falls_back_to_the_older(tmp_path):
     """Two checkpoints are kept. One value changed inside the newer one (a silent
     corruption only its checksum shows) makes resume warn in one line and continue from

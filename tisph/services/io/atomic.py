@@ -16,7 +16,11 @@ def atomic_path(path: str | os.PathLike, previous: str | os.PathLike | None = No
                 durable: bool = False):
     """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
 
-    ``previous``: the file at ``path`` is first renamed there (a second, older copy is kept).
+    ``previous``: the file at ``path`` becomes ``previous`` (a second, older copy is kept). It
+    is hard-linked there before the new file replaces it, so ``path`` is never missing: a
+    reader (a ``resume`` or a second run checking the folder) that looked between two renames
+    found no ``path`` and fell back to the older copy (seen once in the test suite, on a
+    loaded machine). Where the file system has no hard links, it is renamed as before.
     ``durable``: the new file is synced to disk before the renames, so a power cut cannot
     leave a renamed but empty file in place of a good one."""
     path = Path(path)
@@ -31,13 +35,27 @@ def atomic_path(path: str | os.PathLike, previous: str | os.PathLike | None = No
             finally:
                 os.close(fd)
         if previous is not None and path.exists():
-            os.replace(path, previous)
+            _keep_as(path, Path(previous))
         os.replace(tmp, path)
         if durable:
             _sync_dir(path.parent)
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def _keep_as(path: Path, previous: Path) -> None:
+    """Make ``previous`` a copy of ``path`` while ``path`` stays in place (a hard link,
+    swapped in by rename); rename ``path`` there where links are not supported."""
+    link = previous.with_name(f".{previous.name}.link{os.getpid()}")
+    try:
+        if link.exists():
+            link.unlink()
+        os.link(path, link)
+    except OSError:
+        os.replace(path, previous)
+        return
+    os.replace(link, previous)
 
 
 def _sync_dir(folder: Path) -> None:
