@@ -258,31 +258,38 @@ def test_wall_function_friction_velocity(y_plus):
     assert abs(out[0] - ustar) < 2e-3 * ustar
 
 
-def test_wall_function_force_integrates_to_shear_stress():
-    """Σ over fluid of m_a a_a from the wall-function term = τ_w × wall length."""
-    n = 30
+def _wall_function_model(n: int, nl: int, nu: float, fluid_u: float, wall_u: float = 0.0):
+    """A unit square of fluid at spacing 1/n over ``nl`` rows of flat wall (periodic in x),
+    the fluid moving at (fluid_u, 0) and the wall sliding along itself at (wall_u, 0), with
+    the wall-function term alone; primed (rates of this state)."""
     dx = 1.0 / n
-    nl = 3
     fluid = lattice([0, 0], [1, 1], dx)
     wall = lattice([0, -nl * dx], [1, 0], dx)
     x = np.concatenate([fluid, wall])
     N = len(x)
     kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
     v = np.zeros((N, 2))
-    v[: len(fluid), 0] = 1.0
+    v[: len(fluid), 0] = fluid_u
+    v[len(fluid):, 0] = wall_u
     normal = np.zeros((N, 2))
     normal[len(fluid):, 1] = 1.0
     depth = np.zeros(N)
     depth[len(fluid):] = -x[len(fluid):, 1]
-    nu = 1e-4
-    wf = WallFunction(nu, 1.0, nl, iterations=50)
     parts = {"x": x, "v": v, "rho": np.ones(N), "m": np.full(N, dx * dx), "p": np.zeros(N),
              "kind": kind.astype(np.int32), "wall_normal": normal, "wall_depth": depth}
     spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx,
                      domain=Domain([0, -nl * dx], [1, 1], [True, False]), particles=parts,
-                     eos=TaitEOS(1.0, 10.0), effects=[wf])
+                     eos=TaitEOS(1.0, 10.0), effects=[WallFunction(nu, 1.0, nl, iterations=50)])
     m = Model(spec)
     m.prime()
+    return m
+
+
+def test_wall_function_force_integrates_to_shear_stress():
+    """Σ over fluid of m_a a_a from the wall-function term = τ_w × wall length."""
+    n, nl, nu = 30, 3, 1e-4
+    dx = 1.0 / n
+    m = _wall_function_model(n, nl, nu, fluid_u=1.0)
     k = m.state.kind.to_numpy()
     xs = m.state.x.to_numpy()
     tau = m.state.wall_shear_stress.to_numpy()
@@ -302,33 +309,11 @@ def test_wall_function_term_is_zero_and_finite_without_slip():
     term is selected out (not divided by zero) and the acceleration is exactly 0, not NaN.
     The first case pushes the fluid along the wall's motion (+x): the force per unit wall
     length is τ_w (checked to 2 % as above)."""
-    n = 20
+    n, nl, nu = 20, 3, 1e-4
     dx = 1.0 / n
-    nl = 3
-    fluid = lattice([0, 0], [1, 1], dx)
-    wall = lattice([0, -nl * dx], [1, 0], dx)
-    x = np.concatenate([fluid, wall])
-    N = len(x)
-    kind = np.concatenate([np.full(len(fluid), FLUID), np.full(len(wall), WALL)])
-    normal = np.zeros((N, 2))
-    normal[len(fluid):, 1] = 1.0
-    depth = np.zeros(N)
-    depth[len(fluid):] = -x[len(fluid):, 1]
-    nu = 1e-4
     forces = []
     for fluid_u in (0.0, 0.5):
-        v = np.zeros((N, 2))
-        v[len(fluid):, 0] = 0.5  # the wall slides along itself
-        v[: len(fluid), 0] = fluid_u
-        parts = {"x": x, "v": v, "rho": np.ones(N), "m": np.full(N, dx * dx),
-                 "p": np.zeros(N), "kind": kind.astype(np.int32), "wall_normal": normal,
-                 "wall_depth": depth}
-        spec = ModelSpec(dim=2, dx=dx, h=1.3 * dx,
-                         domain=Domain([0, -nl * dx], [1, 1], [True, False]),
-                         particles=parts, eos=TaitEOS(1.0, 10.0),
-                         effects=[WallFunction(nu, 1.0, nl, iterations=50)])
-        m = Model(spec)
-        m.prime()
+        m = _wall_function_model(n, nl, nu, fluid_u=fluid_u, wall_u=0.5)
         acc = m.state.acc.to_numpy()[m.state.kind.to_numpy() == FLUID]
         assert np.all(np.isfinite(acc))
         forces.append(acc)

@@ -62,11 +62,9 @@ def test_forced_blow_up_stops_with_diagnosis(tmp_path):
         assert all_finite_h5(p), p
 
 
-@pytest.mark.parametrize("wall", ["generalised", "repulsive"])
-def test_particle_in_wall_trips_the_watch(wall):
-    """A fluid particle put 0.6 dx inside the lower wall trips the inside-solid check, and
-    the message's remedy fits the model: the generalised wall is suggested only to a model
-    whose wall is not already generalised."""
+def _particle_in_lower_wall(wall: str):
+    """(scene, primed model, simulation with its dt) of a 10-across Poiseuille channel with
+    one fluid particle moved 0.6 dx inside the lower wall, past its first particle row."""
     sc = Poiseuille({"resolution": 10, "wall": wall})
     m = Model(sc.build())
     sim = Simulation(m, 1.0)
@@ -74,10 +72,19 @@ def test_particle_in_wall_trips_the_watch(wall):
     x = m.state.x.to_numpy()
     k = m.state.kind.to_numpy()
     i = int(np.nonzero(k == FLUID)[0][5])
-    x[i, 1] = -0.06  # 0.6 dx inside the lower wall: past its first particle row
+    x[i, 1] = -0.06
     m.state.x.from_numpy(x.astype(np.float32))
-    watch = InstabilityWatch(m, sc)
     sim.dt = m.dt
+    return sc, m, sim
+
+
+@pytest.mark.parametrize("wall", ["generalised", "repulsive"])
+def test_particle_in_wall_trips_the_watch(wall):
+    """A fluid particle put 0.6 dx inside the lower wall trips the inside-solid check, and
+    the message's remedy fits the model: the generalised wall is suggested only to a model
+    whose wall is not already generalised."""
+    sc, m, sim = _particle_in_lower_wall(wall)
+    watch = InstabilityWatch(m, sc)
     with pytest.raises(InstabilityError, match="through a wall") as err:
         watch(sim)
     assert err.value.diagnosis["check"] == "inside_solid"
@@ -93,19 +100,10 @@ def test_a_wall_crossing_under_tension_names_the_tension(tension):
     attracts, so the diagnosis says "under tension", with the mean pressure it saw (−0.003 to
     2 digits) and the two mends that remove tension, before the wall layers; in compression
     it says none of that."""
-    sc = Poiseuille({"resolution": 10, "wall": "generalised"})
-    m = Model(sc.build())
-    sim = Simulation(m, 1.0)
-    m.prime()
-    x = m.state.x.to_numpy()
-    k = m.state.kind.to_numpy()
-    i = int(np.nonzero(k == FLUID)[0][5])
-    x[i, 1] = -0.06
-    m.state.x.from_numpy(x.astype(np.float32))
+    sc, m, sim = _particle_in_lower_wall("generalised")
     scale = m.eos.rho0 * m.eos.c0 ** 2
     m.state.p.from_numpy(np.full(m.state.n, (-0.003 if tension else 0.003) * scale,
                                  dtype=np.float32))
-    sim.dt = m.dt
     with pytest.raises(InstabilityError, match="through a wall") as err:
         InstabilityWatch(m, sc)(sim)
     msg = str(err.value)
